@@ -1,0 +1,49 @@
+# mecanum-hil: two commands do everything.
+#   make demo   set up, build, run an emulated HIL session (rect, AVR under simavr)
+#   make test   set up, build, run the tests
+SHELL := /bin/bash
+ROOT  := $(CURDIR)
+BUILD := $(ROOT)/build
+PY    := $(ROOT)/.venv/bin/python
+DEMO_ARGS ?= --target sim --scenario rect --controller ah2 --uncertainty 0.2 --variation const
+PYTEST_ARGS ?=
+
+.PHONY: all setup build firmware bridge dialect demo test bench clean golden help
+
+all: build
+
+help:
+	@echo "make demo   - set up, build, run an emulated HIL session and record it"
+	@echo "make test   - set up, build, run the tests"
+	@echo "make bench  - set up, build, print the benchmark table"
+	@echo "make golden - regenerate the golden recordings in recordings/golden"
+
+setup:
+	@tools/setup.sh
+
+build: setup firmware bridge dialect
+
+firmware: setup
+	@$(MAKE) --no-print-directory -C firmware BUILD=$(BUILD) PYTHON=$(PY) avr host sizes
+
+bridge: setup
+	@$(MAKE) --no-print-directory -C tools/simavr_bridge BUILD=$(BUILD)
+
+dialect: setup
+	@$(PY) -m hil.dialect --generate >/dev/null
+
+demo: build
+	@mkdir -p recordings
+	$(PY) -m hil run $(DEMO_ARGS) --record recordings/demo-rect.mcap
+
+test: build
+	$(PY) -m pytest $(PYTEST_ARGS)
+
+bench: build
+	$(PY) -m hil bench
+
+golden: build
+	$(PY) -m hil golden --out recordings/golden
+
+clean:
+	rm -rf $(BUILD)

@@ -1,0 +1,78 @@
+"""The controller's parameter table as the rig sees it (names, ranges, constants).
+
+Read from ``firmware/params.toml``, the one place parameters live; the firmware
+build generates its C table from the same file.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import ConfigError
+
+PARAMS_TOML = Path(__file__).resolve().parent.parent / "firmware" / "params.toml"
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One settable parameter: its index is its position in the file."""
+
+    index: int
+    name: str
+    default: float
+    min: float
+    max: float
+    unit: str
+    doc: str
+
+
+@dataclass(frozen=True)
+class ParamTable:
+    """All parameters by name, plus the shared compile-time constants."""
+
+    specs: dict[str, ParamSpec]
+    constants: dict
+
+    @classmethod
+    def load(cls, path: Path = PARAMS_TOML) -> "ParamTable":
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+        specs = {}
+        for i, p in enumerate(data.get("param", [])):
+            specs[p["name"]] = ParamSpec(i, p["name"], float(p["default"]), float(p["min"]), float(p["max"]),
+                                         p.get("unit", ""), p.get("doc", ""))
+        return cls(specs, dict(data.get("constants", {})))
+
+    def __getitem__(self, name: str) -> ParamSpec:
+        try:
+            return self.specs[name]
+        except KeyError:
+            raise ConfigError(f"unknown parameter '{name}'",
+                              f"known ones: {', '.join(self.specs)}") from None
+
+    def check(self, name: str, value: float) -> None:
+        spec = self[name]
+        if not spec.min <= float(value) <= spec.max:
+            raise ConfigError(f"parameter {name}={value} is out of range",
+                              f"give a value in [{spec.min:g}, {spec.max:g}] {spec.unit}".rstrip())
+
+    def defaults(self) -> dict[str, float]:
+        return {n: s.default for n, s in self.specs.items()}
+
+
+def parse_assignments(items: list[str] | None, table: ParamTable) -> dict[str, float]:
+    """``["BETA=0.3", ...]`` from the command line, checked against the table."""
+    out: dict[str, float] = {}
+    for item in items or ():
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise ConfigError(f"--param '{item}' is not NAME=VALUE", "write e.g. --param BETA=0.3")
+        try:
+            number = float(value)
+        except ValueError:
+            raise ConfigError(f"--param {name}: '{value}' is not a number", "write e.g. --param BETA=0.3") from None
+        table.check(name.strip(), number)
+        out[name.strip()] = number
+    return out

@@ -1,0 +1,46 @@
+"""pytest plugin: fixtures for writing your own HIL tests against sim, host or a board.
+
+    def test_tracks_rect(hil_session):
+        result = hil_session(scenario="rect", controller="ah2", duration_s=20)
+        assert result.metrics["rms_position_error_m"] < 0.05
+
+Choose the target with ``pytest --hil-target sim|host|/dev/ttyACM0`` (or the
+HIL_TARGET environment variable); the default is ``sim``. Every session is
+recorded to the test's tmp_path, and the path is in ``result.record``.
+"""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+
+def pytest_addoption(parser):
+    group = parser.getgroup("hil", "mecanum-hil sessions")
+    group.addoption("--hil-target", default=os.environ.get("HIL_TARGET", "sim"),
+                    help="sim, host, or a serial port / pyserial URL for hil_session (default: sim)")
+    group.addoption("--hil-baud", type=int, default=int(os.environ.get("HIL_BAUD", "500000")),
+                    help="baud for hil_session on a board (default 500000)")
+
+
+@pytest.fixture(scope="session")
+def hil_target(request) -> str:
+    """The target this test run's HIL sessions use."""
+    return request.config.getoption("--hil-target")
+
+
+@pytest.fixture
+def hil_session(request, hil_target, tmp_path):
+    """A factory: ``hil_session(**SessionConfig fields) -> SessionResult`` (recorded under tmp_path)."""
+    from hil.session import Session, SessionConfig
+
+    counter = iter(range(1_000_000))
+
+    def run(**overrides):
+        overrides.setdefault("target", hil_target)
+        overrides.setdefault("baud", request.config.getoption("--hil-baud"))
+        overrides.setdefault("record", tmp_path / f"session-{next(counter)}.mcap")
+        return Session(SessionConfig(**overrides)).run()
+
+    return run

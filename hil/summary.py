@@ -1,0 +1,135 @@
+"""Figures a session reports, and the table people read at the end.
+
+Pure functions over what the session collected, so ``hil check`` and
+``hil bench`` compute the same figures from a recording.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+def percentile(values, q: float) -> float:
+    """Nearest-rank percentile (q in 0..100) of a non-empty sequence; nan if empty."""
+    vals = sorted(values)
+    if not vals:
+        return float("nan")
+    rank = max(1, math.ceil(q / 100.0 * len(vals)))
+    return float(vals[rank - 1])
+
+
+def unwrap_u16(samples) -> int:
+    """Total count from a series of wrapping uint16 counters (first sample = its own value)."""
+    total, last = 0, 0
+    for v in samples:
+        total += (v - last) % 65536
+        last = v
+    return total
+
+
+def link_figures(tx, rx, telemetry, duration_s: float, baud: int, sim: bool) -> dict:
+    """Bytes per second and utilisation each way, frames and errors on each side."""
+    bits = 11 if sim else 10      # simavr always adds a parity bit to the UART frame
+    dur = max(duration_s, 1e-9)
+    fw = {name: unwrap_u16(getattr(m, name) for m in telemetry)
+          for name in ("frames_ok", "crc_errors", "rejected", "seq_gaps", "overruns", "link_losses")}
+    out = {
+        "frames_tx": tx.frames, "frames_rx": rx.frames,
+        "bytes_tx": tx.bytes, "bytes_rx": rx.bytes,
+        "bytes_per_s_tx": tx.bytes / dur, "bytes_per_s_rx": rx.bytes / dur,
+        "link_utilization_tx": tx.bytes * bits / dur / baud,
+        "link_utilization_rx": rx.bytes * bits / dur / baud,
+        "rig_crc_errors": rx.crc_errors, "rig_rejected": rx.rejected, "rig_seq_gaps": rx.seq_gaps,
+        "fw_frames_ok": fw["frames_ok"], "fw_crc_errors": fw["crc_errors"], "fw_rejected": fw["rejected"],
+        "fw_seq_gaps": fw["seq_gaps"], "fw_overruns": fw["overruns"], "fw_link_losses": fw["link_losses"],
+        "baud": baud,
+    }
+    out["crc_errors"] = out["rig_crc_errors"] + out["fw_crc_errors"]
+    out["seq_gaps"] = out["rig_seq_gaps"] + out["fw_seq_gaps"]
+    out["link_utilization"] = max(out["link_utilization_tx"], out["link_utilization_rx"])
+    return out
+
+
+def timing_figures(steps, telemetry, cycle_hz: int, rate_hz: float) -> dict:
+    """Firmware step and loop cycles, deadline misses and round-trip latency."""
+    cycles = [s.step_cycles for s in steps if s.step_cycles is not None]
+    loops = [m.loop_cycles for m in telemetry if m.loop_cycles]
+    lat = [(s.reply_ns - s.sent_ns) / 1e6 for s in steps if s.reply_ns is not None]
+    sent = [s.sent_ns for s in steps]
+    intervals = [(b - a) / 1e6 for a, b in zip(sent, sent[1:])]
+    mean_iv = sum(intervals) / len(intervals) if intervals else 0.0
+    jitter = math.sqrt(sum((v - mean_iv) ** 2 for v in intervals) / len(intervals)) if intervals else 0.0
+    stack = max((m.stack_high_water for m in telemetry), default=0)
+    return {
+        "steps": len(steps),
+        "step_cycles_min": min(cycles) if cycles else None,
+        "step_cycles_median": percentile(cycles, 50) if cycles else None,
+        "step_cycles_p99": percentile(cycles, 99) if cycles else None,
+        "step_cycles_max": max(cycles) if cycles else None,
+        "loop_cycles_median": percentile(loops, 50) if loops else None,
+        "loop_cycles_max": max(loops) if loops else None,
+        "cycle_hz": cycle_hz,
+        "cycles_per_period": cycle_hz / rate_hz if cycle_hz else None,
+        "deadline_misses": sum(1 for s in steps if s.deadline_miss),
+        "latency_ms_median": percentile(lat, 50) if lat else None,
+        "latency_ms_p99": percentile(lat, 99) if lat else None,
+        "latency_ms_max": max(lat) if lat else None,
+        "period_jitter_ms": jitter,
+        "stack_high_water_bytes": stack,
+    }
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "-"
+        if v != 0 and (abs(v) >= 1e5 or abs(v) < 1e-3):
+            return f"{v:.3e}"
+        return f"{v:.4g}"
+    return str(v)
+
+
+def format_table(rows: list[tuple[str, object, str]], title: str = "") -> str:
+    """A two-column table: name, value (with unit)."""
+    width = max((len(r[0]) for r in rows), default=10)
+    lines = [title, "-" * max(len(title), width + 20)] if title else []
+    for name, value, unit in rows:
+        lines.append(f"{name:<{width}}  {_fmt(value)}{(' ' + unit) if unit else ''}")
+    return "\n".join(lines)
+
+
+def session_rows(flat: dict) -> list[tuple[str, object, str]]:
+    """The summary table of ``hil run``, in reading order."""
+    f = flat
+    return [
+        ("target / board", f"{f.get('target')} / {f.get('board')} fw {f.get('firmware_version')}", ""),
+        ("scenario / controller", f"{f.get('scenario')} / {f.get('controller')}", ""),
+        ("simulated time", f.get("sim_s"), "s"),
+        ("wall time", f.get("wall_s"), "s"),
+        ("real-time factor", f.get("rtf"), "x"),
+        ("rms position error", f.get("rms_position_error_m"), "m"),
+        ("max position error", f.get("max_position_error_m"), "m"),
+        ("final position error", f.get("final_position_error_m"), "m"),
+        ("rms heading error", f.get("rms_heading_error_deg"), "deg"),
+        ("energy (sum tau^2 dt)", f.get("energy_tau2"), "N^2 m^2 s"),
+        ("boundary contacts", f.get("boundary_contacts"), ""),
+        ("link rig->fw", f"{_fmt(f.get('bytes_per_s_tx'))} B/s, {_fmt(100 * f.get('link_utilization_tx', 0))} %", ""),
+        ("link fw->rig", f"{_fmt(f.get('bytes_per_s_rx'))} B/s, {_fmt(100 * f.get('link_utilization_rx', 0))} %", ""),
+        ("frames tx / rx", f"{f.get('frames_tx')} / {f.get('frames_rx')}", ""),
+        ("CRC errors fw / rig", f"{f.get('fw_crc_errors')} / {f.get('rig_crc_errors')}", ""),
+        ("rejected fw / rig", f"{f.get('fw_rejected')} / {f.get('rig_rejected')}", ""),
+        ("seq gaps fw / rig", f"{f.get('fw_seq_gaps')} / {f.get('rig_seq_gaps')}", ""),
+        ("step cycles min/med/p99/max",
+         " / ".join(_fmt(f.get(k)) for k in ("step_cycles_min", "step_cycles_median", "step_cycles_p99",
+                                               "step_cycles_max")), ""),
+        ("loop cycles median / max", f"{_fmt(f.get('loop_cycles_median'))} / {_fmt(f.get('loop_cycles_max'))}", ""),
+        ("cycles per period", f.get("cycles_per_period"), ""),
+        ("deadline misses", f.get("deadline_misses"), ""),
+        ("latency median / p99", f"{_fmt(f.get('latency_ms_median'))} / {_fmt(f.get('latency_ms_p99'))}", "ms"),
+        ("stack high-water", f.get("stack_high_water_bytes"), "B"),
+        ("link losses / overruns", f"{f.get('fw_link_losses')} / {f.get('fw_overruns')}", ""),
+        ("fw vs float64 torque max err", f.get("ref_torque_max_abs_err"), "N m"),
+        ("recording", f.get("record"), ""),
+    ]

@@ -1,0 +1,38 @@
+"""Shared test set-up: paths of the built artefacts, skipped nowhere silently.
+
+The firmware and the bridge are built by ``make test`` before pytest runs; a
+test that needs one and finds it missing fails with the command to run.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+BUILD = ROOT / "build"
+AVR_ELF = BUILD / "avr" / "mecanum_hil.elf"
+HOST_BIN = BUILD / "host" / "mecanum_hil_host"
+BRIDGE = BUILD / "tools" / "simavr_bridge"
+
+
+def require(path: Path) -> Path:
+    if not path.exists():
+        pytest.fail(f"{path.relative_to(ROOT)} is missing: run 'make build' (make test does it)")
+    return path
+
+
+@pytest.fixture(scope="session")
+def avr_elf() -> Path:
+    return require(AVR_ELF)
+
+
+@pytest.fixture(scope="session")
+def host_binary() -> Path:
+    return require(HOST_BIN)
+
+
+@pytest.fixture(scope="session")
+def bridge_binary() -> Path:
+    return require(BRIDGE)
