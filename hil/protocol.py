@@ -42,6 +42,7 @@ class FrameEncoder:
 
     def _pack(self, msg):
         data = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256   # pymavlink only advances it in send()
         self.counters.frames += 1
         self.counters.bytes += len(data)
         return msg, data

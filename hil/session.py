@@ -54,6 +54,7 @@ class SessionConfig:
     reference: bool = True               # run the float64 reference on the same inputs
     reset_on_open: bool = True           # boards: pulse DTR and wait for the bootloader
     boot_delay_s: float = 2.0
+    faults: list[str] = field(default_factory=list)   # fault specs, see hil.faults (e.g. "corrupt=1e-3")
 
     def validate(self, table: ParamTable) -> None:
         """Reject unknown names and out-of-range numbers with a message that says what to do."""
@@ -160,6 +161,11 @@ class Session:
         self.link = None
         self._pending: list = []      # decoded messages not consumed yet, with their link time
         self._t0_ns = 0
+        self.faults = None
+        if config.faults:
+            from .faults import FaultPlan
+
+            self.faults = FaultPlan.parse(config.faults, seed=config.seed)
 
     # ----------------------------------------------------------------- plumbing
     def _open(self) -> None:
@@ -185,10 +191,12 @@ class Session:
             rec = self.recorder
             self.link = TapLink(
                 inner,
-                on_tx=lambda data, host_ns, link_ns: rec.raw("tx", data, host_ns, link_ns - self._t0_ns),
-                on_rx=lambda ch: rec.raw("rx", ch.data, ch.host_ns, ch.link_ns - self._t0_ns, ch.cycles))
+                on_tx=lambda data, host_ns, link_ns: rec.raw("tx", data, host_ns, link_ns),
+                on_rx=lambda ch: rec.raw("rx", ch.data, ch.host_ns, ch.link_ns, ch.cycles))
         else:
             self.link = inner
+        if self.faults is not None:
+            self.link = self.faults.wrap_link(self.link, log=self._log)
 
     def _metadata(self) -> dict[str, str]:
         cfg = self.cfg
@@ -204,7 +212,7 @@ class Session:
     def _log(self, level: int, text: str) -> None:
         self.events.append(text)
         if self.recorder is not None:
-            self.recorder.event(level, text, max(0, self._link_now() - self._t0_ns))
+            self.recorder.event(level, text, self._link_now())
 
     def _link_now(self) -> int:
         return self.link.now_ns()
@@ -215,8 +223,10 @@ class Session:
         if self.recorder is not None:
             self.recorder.mavlink("tx", msg, self._rel(log_ns if log_ns is not None else self._link_now()))
 
-    def _rel(self, link_ns: int) -> int:
-        return max(0, link_ns - self._t0_ns)
+    @staticmethod
+    def _rel(link_ns: int) -> int:
+        """Log time of a record: the link's own clock (emulated time since power-on under simavr)."""
+        return max(0, link_ns)
 
     def _ingest(self, chunks) -> None:
         for ch in chunks:
@@ -349,7 +359,8 @@ class Session:
         now = self._link_now()
         self._t0_ns = (now // 1_000_000 + 1) * 1_000_000   # control starts on the next whole ms
         if self.recorder is not None:
-            self.recorder.event(2, f"control starts: {cfg.scenario} {cfg.controller} at {cfg.rate_hz:g} Hz", 0)
+            self.recorder.event(2, f"control starts: {cfg.scenario} {cfg.controller} at {cfg.rate_hz:g} Hz, "
+                                   f"t0_ns={self._t0_ns}", self._t0_ns)
         torque = [0.0, 0.0, 0.0, 0.0]
         slip_ns = 0
         k = 0
@@ -365,11 +376,15 @@ class Session:
                 t_k = self._link_now()
             self._drain_unsolicited()
             ranges = world.ranges_due()
+            if ranges is not None and self.faults is not None:
+                ranges = self.faults.ranges(ranges, world.time_s, log=self._log)
             if ranges is not None:
                 self._send(self.encoder.ranges(ranges["time_us"], ranges["range_mm"]), t_k)
                 if pipe is not None:
                     pipe.set_ranges(ranges["time_us"], ranges["range_mm"])
             frame = world.sensor_frame()
+            if self.faults is not None:
+                frame = self.faults.sensor_frame(frame, world.time_s, log=self._log)
             seq = self.encoder.next_seq
             self._send(self.encoder.sensor_frame(frame), t_k)
             ref_out = pipe.step(frame) if pipe is not None else None
@@ -398,7 +413,7 @@ class Session:
                 wall = time.monotonic()
                 if wall - last_progress > 0.2 or world.done:
                     last_progress = wall
-                    self.progress(world.time_s, world.duration_s, {"rtf": world.time_s / max(1e-9, wall - wall0)})
+                    self.progress(world.time_s, world.n_steps * world.dt, {"rtf": world.time_s / max(1e-9, wall - wall0)})
 
     def _await_actuator(self, seq: int, t_k: int, dt_ns: int, realtime: bool):
         """Wait for the HIL_ACTUATOR answering frame ``seq``: (arrival ns, msg) or (None, None)."""
@@ -475,6 +490,8 @@ class Session:
         timing = timing_figures(self.steps, self.telemetry, self.identity.cycle_hz if self.identity else 0,
                                 cfg.rate_hz)
         timing["rtf"] = sim_s / wall_s if wall_s > 0 else 0.0
+        if self.faults is not None:
+            link.update(self.faults.figures())
         return SessionResult(config={**asdict(cfg), "record": str(cfg.record) if cfg.record else None},
                              identity=ident, metrics=metrics, link=link, timing=timing,
                              reference=ref_err.figures(), events=self.events,

@@ -1,0 +1,137 @@
+# Firmware build: generated headers, the AVR ELF/HEX, the host binary and the host core library.
+#   make -C firmware BUILD=/abs/build PYTHON=/abs/.venv/bin/python [avr host sizes budget sketch]
+# Variables: BAUD (250000, 500000, 1000000), AVR_OPT (-O2 or -Os), VARIANT (fault preset),
+# EXTRA_DEFS (raw -D flags). A variant is built into its own BUILD dir, e.g.
+#   make -C firmware BUILD=/tmp/slow VARIANT=slow_step avr
+
+FW_DIR   := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
+ROOT     := $(abspath $(FW_DIR)/..)
+BUILD    ?= $(ROOT)/build
+PYTHON   ?= python3
+BAUD     ?= 500000
+AVR_OPT  ?= -O2
+VARIANT  ?=
+EXTRA_DEFS ?=
+
+DIALECT  := $(ROOT)/hil/dialect/mecanum_hil.xml
+PARAMS   := $(FW_DIR)/params.toml
+GEN_TOOL := $(ROOT)/tools/gen_params.py
+GEN      := $(BUILD)/gen/c
+MAV_STAMP := $(GEN)/mecanum_hil/mavlink.h
+PARAMS_H := $(GEN)/params_gen.h
+
+# fault presets (see core/fault_inject.h)
+VARIANT_DEFS_none :=
+VARIANT_DEFS_slow_step  := -DMH_FAULT_SLOW_STEP=30000
+VARIANT_DEFS_gain       := -DMH_FAULT_GAIN_SCALE=0.25f
+VARIANT_DEFS_cheap_trig := -DMH_FAULT_CHEAP_TRIG
+ifneq ($(VARIANT),)
+ifeq ($(origin VARIANT_DEFS_$(VARIANT)),undefined)
+$(error unknown VARIANT '$(VARIANT)': use slow_step, gain or cheap_trig (or EXTRA_DEFS=-D...))
+endif
+endif
+FAULT_DEFS := $(VARIANT_DEFS_$(VARIANT)) $(EXTRA_DEFS)
+
+CORE_SRC := $(wildcard $(FW_DIR)/core/*.cpp)
+CORE_HDR := $(wildcard $(FW_DIR)/core/*.h)
+INCLUDES := -I$(FW_DIR)/core -I$(GEN)
+COMMON_FLAGS := -std=gnu++14 -Wall -Wextra -Wno-address-of-packed-member $(FAULT_DEFS)
+
+# ---- AVR ----------------------------------------------------------------
+AVR_CXX  := avr-g++
+AVR_DIR  := $(BUILD)/avr
+AVR_ELF  := $(AVR_DIR)/mecanum_hil.elf
+AVR_HEX  := $(AVR_DIR)/mecanum_hil.hex
+AVR_SRC  := $(CORE_SRC) $(FW_DIR)/boards/avr/board_avr.cpp $(FW_DIR)/boards/avr/main_avr.cpp
+AVR_FLAGS := -mmcu=atmega2560 -DF_CPU=16000000UL -DBAUD=$(BAUD)UL $(AVR_OPT) $(COMMON_FLAGS) \
+             -fno-exceptions -fno-rtti -fno-threadsafe-statics -ffunction-sections -fdata-sections \
+             -flto -Wno-unused-parameter
+AVR_LDFLAGS := -mmcu=atmega2560 $(AVR_OPT) -flto -Wl,--gc-sections -lm
+AVR_OBJ  := $(patsubst $(FW_DIR)/%.cpp,$(AVR_DIR)/obj/%.o,$(AVR_SRC))
+
+# ---- host ---------------------------------------------------------------
+HOST_CXX := g++
+HOST_DIR := $(BUILD)/host
+HOST_BIN := $(HOST_DIR)/mecanum_hil_host
+HOST_LIB := $(HOST_DIR)/libmecanum_core.so
+HOST_FLAGS := -O2 -g $(COMMON_FLAGS) -ffp-contract=off -fno-fast-math -fPIC -I$(FW_DIR)/boards/host
+HOST_BIN_SRC := $(CORE_SRC) $(FW_DIR)/boards/host/board_host.cpp $(FW_DIR)/boards/host/main_host.cpp
+HOST_LIB_SRC := $(filter-out $(FW_DIR)/core/app.cpp $(FW_DIR)/core/link.cpp,$(CORE_SRC)) \
+                $(FW_DIR)/boards/host/capi.cpp $(FW_DIR)/boards/host/board_host.cpp
+HOST_BIN_OBJ := $(patsubst $(FW_DIR)/%.cpp,$(HOST_DIR)/obj/%.o,$(HOST_BIN_SRC))
+HOST_LIB_OBJ := $(patsubst $(FW_DIR)/%.cpp,$(HOST_DIR)/obj/%.o,$(HOST_LIB_SRC))
+
+.PHONY: all avr host sizes budget sketch gen clean
+all: avr host
+
+gen: $(MAV_STAMP) $(PARAMS_H)
+
+$(MAV_STAMP): $(DIALECT)
+	@mkdir -p $(GEN)
+	$(PYTHON) -m pymavlink.tools.mavgen --lang=C --wire-protocol=2.0 --output=$(GEN) $(DIALECT) >/dev/null
+	@touch $@
+
+$(PARAMS_H): $(PARAMS) $(DIALECT) $(GEN_TOOL)
+	@mkdir -p $(GEN)
+	$(PYTHON) $(GEN_TOOL) params --toml $(PARAMS) --dialect $(DIALECT) --out $@
+
+# build id: CRC-32 of every firmware source and header plus the flags of this build
+FW_SOURCES := $(sort $(CORE_SRC) $(CORE_HDR) $(wildcard $(FW_DIR)/boards/*/*.cpp $(FW_DIR)/boards/*/*.h) $(PARAMS) $(DIALECT))
+$(AVR_DIR)/build_id.h: $(FW_SOURCES) $(GEN_TOOL) FORCE
+	@mkdir -p $(dir $@)
+	@$(PYTHON) $(GEN_TOOL) build-id --out $@ --flags "$(AVR_FLAGS)" $(FW_SOURCES)
+$(HOST_DIR)/build_id.h: $(FW_SOURCES) $(GEN_TOOL) FORCE
+	@mkdir -p $(dir $@)
+	@$(PYTHON) $(GEN_TOOL) build-id --out $@ --flags "$(HOST_FLAGS)" $(FW_SOURCES)
+FORCE:
+
+# ---- AVR rules ----
+avr: $(AVR_ELF) $(AVR_HEX)
+
+$(AVR_DIR)/obj/%.o: $(FW_DIR)/%.cpp $(MAV_STAMP) $(PARAMS_H) $(AVR_DIR)/build_id.h
+	@mkdir -p $(dir $@)
+	$(AVR_CXX) $(AVR_FLAGS) $(INCLUDES) -I$(AVR_DIR) -MMD -MP -c $< -o $@
+
+$(AVR_ELF): $(AVR_OBJ)
+	$(AVR_CXX) $(AVR_FLAGS) $^ $(AVR_LDFLAGS) -o $@
+	@t=$$(avr-objdump -h $@ | awk '$$2==".text"{print $$3}'); l=$$(avr-objdump -h $@ | awk '$$2==".data"{print $$5}'); \
+	  if [ $$((0x$$t)) -ne $$((0x$$l)) ]; then echo "error: .data LMA 0x$$l != .text size 0x$$t (simavr would load .data wrong)"; exit 1; fi
+
+$(AVR_HEX): $(AVR_ELF)
+	avr-objcopy -O ihex -R .eeprom $< $@
+
+sizes: $(AVR_ELF)
+	@avr-size -A $(AVR_ELF) | awk '$$1==".text"{t=$$2} $$1==".data"{d=$$2} $$1==".bss"{b=$$2} $$1==".noinit"{n=$$2} \
+	  END{s=d+b+n; printf "flash %d B (.text %d + .data %d), static SRAM %d B (.data %d + .bss %d + .noinit %d) of 8192\n", t+d, t, d, s, d, b, n; \
+	  if (s>4096){print "error: static SRAM " s " B > 4096 B budget"; exit 1}}'
+
+budget:
+	@$(PYTHON) $(GEN_TOOL) budget --toml $(PARAMS) --dialect $(DIALECT) --baud $(BAUD)
+
+# ---- host rules ----
+host: $(HOST_BIN) $(HOST_LIB)
+
+$(HOST_DIR)/obj/%.o: $(FW_DIR)/%.cpp $(MAV_STAMP) $(PARAMS_H) $(HOST_DIR)/build_id.h
+	@mkdir -p $(dir $@)
+	$(HOST_CXX) $(HOST_FLAGS) $(INCLUDES) -I$(HOST_DIR) -MMD -MP -c $< -o $@
+
+$(HOST_BIN): $(HOST_BIN_OBJ)
+	$(HOST_CXX) $(HOST_FLAGS) $^ -lm -o $@
+
+$(HOST_LIB): $(HOST_LIB_OBJ)
+	$(HOST_CXX) -shared $(HOST_FLAGS) $^ -lm -o $@
+
+# ---- Arduino sketch (for arduino-cli / IDE): a self-contained copy under $(BUILD)/sketch ----
+SKETCH := $(BUILD)/sketch/mecanum_hil
+sketch: $(MAV_STAMP) $(PARAMS_H) $(AVR_DIR)/build_id.h
+	@rm -rf $(SKETCH) && mkdir -p $(SKETCH)/src
+	cp $(FW_DIR)/mecanum_hil/mecanum_hil.ino $(SKETCH)/
+	cp $(FW_DIR)/core/*.h $(FW_DIR)/core/*.cpp $(FW_DIR)/boards/avr/board_avr.cpp $(SKETCH)/src/
+	cp -r $(GEN)/. $(SKETCH)/src/
+	cp $(AVR_DIR)/build_id.h $(SKETCH)/src/
+	@echo "sketch ready: arduino-cli compile --fqbn arduino:avr:mega $(SKETCH)"
+
+clean:
+	rm -rf $(AVR_DIR) $(HOST_DIR) $(GEN) $(BUILD)/sketch
+
+-include $(AVR_OBJ:.o=.d) $(HOST_BIN_OBJ:.o=.d) $(HOST_LIB_OBJ:.o=.d)

@@ -1,0 +1,265 @@
+/* Message handlers and timers of the firmware (see hil/dialect/mecanum_hil.xml). */
+#include "app.h"
+#include "board.h"
+#include "build_id.h"
+#include "mathf.h"
+
+static const uint8_t STATUS_LINK_LOSS = 2;
+static const uint8_t STATUS_OVERRUN = 16;
+static const uint16_t PARAM_INDEX_REJECTED = 65535;
+static const uint8_t PARAM_TYPE_REAL32 = 9;
+static const uint32_t HEARTBEAT_PERIOD_US = 1000000UL;
+
+static uint8_t ctrl_mode(const App &app) { return app.model.adaptive; }
+
+static void send_heartbeat(App &app)
+{
+    /* type 10 = MAV_TYPE_GROUND_ROVER, autopilot 0 = generic, system_status 4 = ACTIVE */
+    mavlink_msg_heartbeat_pack_chan(MH_SYSID, MH_COMPID, MAVLINK_COMM_0, &app.link.tx, 10, 0, 0,
+                                    board_boot_count(), 4);
+    link_send_tx(app.link);
+}
+
+static void send_firmware_info(App &app)
+{
+    char board[8];
+    memset(board, 0, sizeof board);
+    const char *name = board_name();
+    for (uint8_t i = 0; i < sizeof board && name[i] != '\0'; ++i) board[i] = name[i];
+    mavlink_msg_hil_firmware_info_pack_chan(MH_SYSID, MH_COMPID, MAVLINK_COMM_0, &app.link.tx,
+                                            MH_FW_VERSION, MH_DIALECT_HASH, MH_BUILD_ID,
+                                            board_cycle_hz(), board_sram_static(), MH_PARAM_COUNT,
+                                            board);
+    link_send_tx(app.link);
+}
+
+static void send_telemetry(App &app)
+{
+    float lam[3], pos[3];
+    adapt_values(app.pipeline.adapt, lam);
+    if (!app.model.adaptive)
+        for (uint8_t i = 0; i < 3; ++i) lam[i] = app.model.lam0[i];
+    const EstimatorState &est = app.pipeline.est;
+    pos[0] = est.x.sum;
+    pos[1] = est.y.sum;
+    pos[2] = est.theta;
+    const LinkCounters &c = app.link.count;
+    mavlink_msg_hil_telemetry_pack_chan(
+        MH_SYSID, MH_COMPID, MAVLINK_COMM_0, &app.link.tx, app.timing.last_frame_time_us, lam, pos,
+        est.vel, app.timing.loop_cycles, app.timing.step_cycles_max, board_micros() / 1000UL,
+        c.frames_ok, c.crc_errors, c.rejected, c.seq_gaps, app.timing.overruns,
+        board_stack_high_water(), app.failsafe.losses);
+    link_send_tx(app.link);
+    app.timing.step_cycles_max = 0;
+}
+
+static void send_param_value(App &app, int16_t index, const char *name, float value, uint16_t reported_index)
+{
+    mavlink_msg_param_value_pack_chan(MH_SYSID, MH_COMPID, MAVLINK_COMM_0, &app.link.tx, name, value,
+                                      PARAM_TYPE_REAL32, MH_PARAM_COUNT, reported_index);
+    (void)index;
+    link_send_tx(app.link);
+}
+
+static void send_param_by_index(App &app, int16_t index)
+{
+    char name[MH_PARAM_NAME_LEN];
+    if (!params_name(index, name)) return;
+    send_param_value(app, index, name, app.params.value[index], (uint16_t)index);
+}
+
+static void send_actuator(App &app, uint32_t time_us, const float torque[4], uint32_t cycles, uint8_t status)
+{
+    mavlink_msg_hil_actuator_pack_chan(MH_SYSID, MH_COMPID, MAVLINK_COMM_0, &app.link.tx, time_us, torque,
+                                       cycles, app.timing.last_frame_seq, status, ctrl_mode(app));
+    link_send_tx(app.link);
+}
+
+static uint8_t target_is_us(uint8_t sys, uint8_t comp)
+{
+    return (sys == 0 || sys == MH_SYSID) && (comp == 0 || comp == MH_COMPID);
+}
+
+static uint8_t all_finite(const float *v, uint8_t n)
+{
+    for (uint8_t i = 0; i < n; ++i)
+        if (!is_finite(v[i])) return 0;
+    return 1;
+}
+
+static void apply_model(App &app, const Model &old)
+{
+    model_from_params(app.params, app.model);
+    const Model &m = app.model;
+    if (m.adaptive != old.adaptive || m.lam0[0] != old.lam0[0] || m.lam0[1] != old.lam0[1] ||
+        m.lam0[2] != old.lam0[2])
+        adapt_reset(app.pipeline.adapt, m);
+}
+
+static void on_param_set(App &app, const mavlink_message_t &msg)
+{
+    mavlink_param_set_t ps;
+    mavlink_msg_param_set_decode(&msg, &ps);
+    if (!target_is_us(ps.target_system, ps.target_component)) {
+        link_reject(app.link);
+        return;
+    }
+    const int16_t index = params_find(ps.param_id);
+    if (index < 0) {
+        send_param_value(app, index, ps.param_id, NAN, PARAM_INDEX_REJECTED);
+        return;
+    }
+    const Model old = app.model;
+    if (params_set(app.params, index, ps.param_value) != PARAM_OK) {
+        char name[MH_PARAM_NAME_LEN];
+        params_name(index, name);
+        send_param_value(app, index, name, app.params.value[index], PARAM_INDEX_REJECTED);
+        return;
+    }
+    apply_model(app, old);
+    send_param_by_index(app, index);
+}
+
+static void on_reset(App &app, const mavlink_message_t &msg)
+{
+    mavlink_hil_reset_t rs;
+    mavlink_msg_hil_reset_decode(&msg, &rs);
+    if (!all_finite(rs.pose, 3)) {
+        link_reject(app.link);
+        return;
+    }
+    pipeline_reset(app.pipeline, app.model, rs.pose);
+    failsafe_disarm(app.failsafe);
+    app.timing.steps_to_telem = app.model.telem_div;
+    app.timing.step_cycles_max = 0;
+    app.timing.overrun_pending = 0;
+    send_telemetry(app);
+}
+
+static void on_ranges(App &app, const mavlink_message_t &msg)
+{
+    mavlink_hil_ranges_t rg;
+    mavlink_msg_hil_ranges_decode(&msg, &rg);
+    ranges_store(app.pipeline.ranges, rg.time_us, rg.range_mm);
+}
+
+static void on_sensor_frame(App &app, const mavlink_message_t &msg)
+{
+    mavlink_hil_sensor_frame_t sf;
+    mavlink_msg_hil_sensor_frame_decode(&msg, &sf);
+    if (!all_finite(sf.ref_pos, 3) || !all_finite(sf.ref_vel, 3) || !all_finite(sf.ref_acc, 3)) {
+        link_reject(app.link);
+        return;
+    }
+    board_sensor_time(sf.time_us);
+    if (failsafe_frame(app.failsafe, board_micros())) estimator_rebaseline(app.pipeline.est);
+    app.timing.last_frame_seq = msg.seq;
+    app.timing.last_frame_time_us = sf.time_us;
+
+    StepInput in;
+    in.time_us = sf.time_us;
+    for (uint8_t i = 0; i < 3; ++i) {
+        in.ref_pos[i] = sf.ref_pos[i];
+        in.ref_vel[i] = sf.ref_vel[i];
+        in.ref_acc[i] = sf.ref_acc[i];
+    }
+    for (uint8_t i = 0; i < 4; ++i) in.sensors.enc[i] = sf.enc[i];
+    in.sensors.gyro_z = sf.gyro_z;
+    in.sensors.heading = sf.heading;
+
+    float torque[4];
+    const uint32_t t0 = board_cycles();
+    uint8_t status = pipeline_step(app.pipeline, app.model, in, torque);
+    const uint32_t cycles = board_cycles() - t0;
+    board_motor_out(torque);
+
+    if (app.timing.overrun_pending) status |= STATUS_OVERRUN;
+    app.timing.step_cycles = cycles;
+    if (cycles > app.timing.step_cycles_max) app.timing.step_cycles_max = cycles;
+    send_actuator(app, sf.time_us, torque, cycles, status);
+
+    /* OVERRUN: another frame's worth of bytes already waiting when this step is done */
+    app.timing.overrun_pending = board_uart_available() >= app.link.last_frame_bytes ? 1 : 0;
+    if (app.timing.overrun_pending) ++app.timing.overruns;
+
+    if (app.timing.steps_to_telem <= 1) {
+        app.timing.steps_to_telem = app.model.telem_div;
+        send_telemetry(app);
+    } else {
+        --app.timing.steps_to_telem;
+    }
+}
+
+static void on_message(App &app, const mavlink_message_t &msg)
+{
+    switch (msg.msgid) {
+    case MAVLINK_MSG_ID_HIL_SENSOR_FRAME: on_sensor_frame(app, msg); break;
+    case MAVLINK_MSG_ID_HIL_RANGES: on_ranges(app, msg); break;
+    case MAVLINK_MSG_ID_HEARTBEAT: send_firmware_info(app); break;
+    case MAVLINK_MSG_ID_PARAM_SET: on_param_set(app, msg); break;
+    case MAVLINK_MSG_ID_PARAM_REQUEST_LIST: {
+        mavlink_param_request_list_t rq;
+        mavlink_msg_param_request_list_decode(&msg, &rq);
+        if (target_is_us(rq.target_system, rq.target_component)) app.timing.param_list_next = 0;
+        else link_reject(app.link);
+        break;
+    }
+    case MAVLINK_MSG_ID_HIL_RESET: on_reset(app, msg); break;
+    default: link_reject(app.link); break; /* our own message types coming back */
+    }
+}
+
+void app_setup(App &app)
+{
+    board_init();
+    params_defaults(app.params);
+    model_from_params(app.params, app.model);
+    pipeline_init(app.pipeline, app.model);
+    link_init(app.link);
+    failsafe_disarm(app.failsafe);
+    app.failsafe.losses = 0;
+    memset(&app.timing, 0, sizeof app.timing);
+    app.timing.param_list_next = -1;
+    app.timing.steps_to_telem = app.model.telem_div;
+    app.timing.next_heartbeat_us = board_micros();
+}
+
+static void run_timers(App &app)
+{
+    const uint32_t now = board_micros();
+    if ((int32_t)(now - app.timing.next_heartbeat_us) >= 0) {
+        app.timing.next_heartbeat_us += HEARTBEAT_PERIOD_US;
+        if ((int32_t)(now - app.timing.next_heartbeat_us) >= 0) app.timing.next_heartbeat_us = now + HEARTBEAT_PERIOD_US;
+        send_heartbeat(app);
+    }
+    if (failsafe_poll(app.failsafe, now, app.model.period_us, app.model.link_loss_n)) {
+        const float zero[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+        board_motor_out(zero);
+        send_actuator(app, now, zero, 0, STATUS_LINK_LOSS);
+    }
+    /* one PARAM_VALUE per iteration, only when it fits without waiting */
+    if (app.timing.param_list_next >= 0 && board_uart_tx_free() >= 40) {
+        send_param_by_index(app, app.timing.param_list_next);
+        if (++app.timing.param_list_next >= MH_PARAM_COUNT) app.timing.param_list_next = -1;
+    }
+}
+
+void app_loop(App &app)
+{
+    const uint32_t t0 = board_cycles();
+    uint8_t byte;
+    uint8_t handled_step = 0;
+    /* bounded: at most one ring's worth of bytes per iteration, stop after a control step */
+    for (uint16_t budget = 512; budget > 0 && board_uart_read(&byte); --budget) {
+        if (!link_feed(app.link, byte)) continue;
+        const uint8_t is_step = app.link.rx.msgid == MAVLINK_MSG_ID_HIL_SENSOR_FRAME;
+        on_message(app, app.link.rx);
+        if (is_step) {
+            handled_step = 1;
+            break;
+        }
+    }
+    run_timers(app);
+    if (handled_step) app.timing.loop_cycles = board_cycles() - t0;
+    else if (board_uart_available() == 0) board_idle();
+}

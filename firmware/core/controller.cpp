@@ -1,0 +1,60 @@
+/* Stage 2: Slotine-Li form of the paper's H2 / adaptive H2 law (see PIPELINE.md). */
+#include "controller.h"
+
+void adapt_reset(AdaptState &a, const Model &m)
+{
+    for (uint8_t i = 0; i < 3; ++i) kahan_set(a.lam[i], m.lam0[i]);
+}
+
+void adapt_values(const AdaptState &a, float out[3])
+{
+    for (uint8_t i = 0; i < 3; ++i) out[i] = a.lam[i].sum;
+}
+
+void controller_tau_bar(const ControlInput &in, const float lam[3], const Model &m, ControlOutput &out)
+{
+    const float k = m.k_pd;
+    float pe[3], ve[3], vref[3], aref[3];
+    for (uint8_t i = 0; i < 3; ++i) {
+        pe[i] = in.p[i] - in.pr[i];
+        ve[i] = in.v[i] - in.vr[i];
+    }
+    pe[2] = wrap_pi(pe[2]);
+    for (uint8_t i = 0; i < 3; ++i) {
+        out.s[i] = ve[i] + k * pe[i];
+        vref[i] = in.vr[i] - k * pe[i];
+        aref[i] = in.ar[i] - k * ve[i];
+    }
+    const float sn = in.sin_theta, cs = in.cos_theta;
+    const float spc = sn + cs, cms = cs - sn;
+    const float w = in.v[2];
+    const float wv = w * vref[2];
+    float (*om)[3] = out.omega;
+    om[0][0] = aref[0];
+    om[0][1] = -spc * aref[2] - cms * wv;
+    om[0][2] = 0.0f;
+    om[1][0] = aref[1];
+    om[1][1] = cms * aref[2] - spc * wv;
+    om[1][2] = 0.0f;
+    om[2][0] = 0.0f;
+    om[2][1] = -spc * aref[0] + cms * aref[1];
+    om[2][2] = aref[2];
+
+    const float ks = m.k_s;
+    out.tau_bar[0] = m.m0 * aref[0] + (om[0][0] * lam[0] + om[0][1] * lam[1]) - ks * out.s[0];
+    out.tau_bar[1] = m.m0 * aref[1] + (om[1][0] * lam[0] + om[1][1] * lam[1]) - ks * out.s[1];
+    out.tau_bar[2] = m.j0 * aref[2] + (om[2][1] * lam[1] + om[2][2] * lam[2]) - ks * out.s[2];
+}
+
+void controller_adapt(AdaptState &a, const ControlOutput &out, const Model &m)
+{
+    if (!m.adaptive) return;
+    const float (*om)[3] = out.omega;
+    const float *s = out.s;
+    const float g0 = om[0][0] * s[0] + om[1][0] * s[1];
+    const float g1 = om[0][1] * s[0] + om[1][1] * s[1] + om[2][1] * s[2];
+    const float g2 = om[2][2] * s[2];
+    kahan_add(a.lam[0], -m.dt_gamma_inv[0] * g0);
+    kahan_add(a.lam[1], -m.dt_gamma_inv[1] * g1);
+    kahan_add(a.lam[2], -m.dt_gamma_inv[2] * g2);
+}

@@ -1,0 +1,31 @@
+/* Stage 2 (PIPELINE.md): H2 / AH2 generalized force tau_bar and the adaptation law. */
+#pragma once
+#include "mathf.h"
+#include "params.h"
+
+/** The adaptive estimate Lambda_hat = [m_p, m_p l, I_p + 2 m_p l^2], compensated sums. */
+struct AdaptState {
+    KahanSum lam[3];
+};
+
+/** Inputs of one controller evaluation (pose/velocity estimate and the reference). */
+struct ControlInput {
+    const float *p, *v, *pr, *vr, *ar;  /* each [3] */
+    float sin_theta, cos_theta;         /* of p[2] */
+};
+
+/** Results kept for adaptation and telemetry. */
+struct ControlOutput {
+    float tau_bar[3];
+    float s[3];
+    float omega[3][3];  /* regressor, for the adaptation step */
+};
+
+/** Lambda_hat = LAM0 (HIL_RESET, change of CTRL_MODE or LAM0_*). */
+void adapt_reset(AdaptState &a, const Model &m);
+/** Current Lambda_hat values into out[3]. */
+void adapt_values(const AdaptState &a, float out[3]);
+/** tau_bar = G0 a_ref + Omega Lambda_hat - (1/beta^2) s, with Lambda_hat = lam[3]. */
+void controller_tau_bar(const ControlInput &in, const float lam[3], const Model &m, ControlOutput &out);
+/** AH2 step: Lambda_hat += dt * (-(Gamma^-1) Omega^T s) (no-op in H2 mode). */
+void controller_adapt(AdaptState &a, const ControlOutput &out, const Model &m);

@@ -1,0 +1,57 @@
+/* Stage 1: dead reckoning from wheel encoders with IMU heading and yaw rate. */
+#include "estimator.h"
+#include "fault_inject.h"
+
+static const float HEADING_SCALE = MH_HEADING_RAD_PER_LSB;
+static const float GYRO_SCALE = (3.14159265358979f / 180.0f) / MH_GYRO_LSB_PER_DPS;
+
+void estimator_reset(EstimatorState &st, const float pose[3])
+{
+    kahan_set(st.x, pose[0]);
+    kahan_set(st.y, pose[1]);
+    st.theta = pose[2];
+    st.vel[0] = st.vel[1] = st.vel[2] = 0.0f;
+    for (uint8_t i = 0; i < 4; ++i) st.enc_prev[i] = 0;
+    st.first = 1;
+}
+
+void estimator_rebaseline(EstimatorState &st) { st.first = 1; }
+
+void estimator_update(EstimatorState &st, const SensorSample &in, const Model &m, float *sin_theta,
+                      float *cos_theta)
+{
+    const float theta_prev = st.theta;
+    const float heading = (float)in.heading * HEADING_SCALE;
+    st.theta = theta_prev + wrap_pi(heading - wrap_pi(theta_prev));
+    if (st.first) { /* only the encoder baseline (and theta by the rule above); velocity 0 */
+        for (uint8_t i = 0; i < 4; ++i) st.enc_prev[i] = in.enc[i];
+        st.first = 0;
+        st.vel[0] = st.vel[1] = st.vel[2] = 0.0f;
+        fault_sincos(st.theta, sin_theta, cos_theta);
+        return;
+    }
+    float w[4];
+    for (uint8_t i = 0; i < 4; ++i) {
+        const int32_t ticks = (int32_t)((uint32_t)in.enc[i] - (uint32_t)st.enc_prev[i]);
+        w[i] = (float)ticks * m.enc_to_rate;
+        st.enc_prev[i] = in.enc[i];
+    }
+
+    /* pseudo-inverse of J: rows [1,-1,-L] [1,1,L] [1,1,-L] [1,-1,L] */
+    const float quarter_r = 0.25f * m.r;
+    const float vb0 = quarter_r * (w[0] + w[1] + w[2] + w[3]);
+    const float vb1 = quarter_r * ((w[1] + w[2]) - (w[0] + w[3]));
+    /* the body yaw rate sum(J_i2 w_i)/(4 L^2) is not needed: theta' comes from the gyro */
+
+    const float theta_mid = theta_prev + 0.5f * (st.theta - theta_prev);
+    float s, c;
+    fault_sincos(theta_mid, &s, &c);
+    const float vx = c * vb0 - s * vb1;
+    const float vy = s * vb0 + c * vb1;
+    st.vel[0] = vx;
+    st.vel[1] = vy;
+    st.vel[2] = (float)in.gyro_z * GYRO_SCALE;
+    kahan_add(st.x, vx * m.dt);
+    kahan_add(st.y, vy * m.dt);
+    fault_sincos(st.theta, sin_theta, cos_theta);
+}

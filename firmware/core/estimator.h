@@ -1,0 +1,29 @@
+/* Stage 1 (PIPELINE.md): encoders, gyro and heading -> pose and world velocity. */
+#pragma once
+#include <stdint.h>
+#include "mathf.h"
+#include "params.h"
+
+/** Estimator memory between frames; position is a compensated sum. */
+struct EstimatorState {
+    KahanSum x, y;
+    float theta;       /* unwrapped */
+    float vel[3];      /* world frame x', y', theta' */
+    int32_t enc_prev[4];
+    uint8_t first;     /* next frame only takes the encoder baseline */
+};
+
+/** The sensor part of one HIL_SENSOR_FRAME. */
+struct SensorSample {
+    int32_t enc[4];
+    int16_t gyro_z;
+    int16_t heading;
+};
+
+/** Set the pose, clear velocity and mark the next frame as the first (HIL_RESET). */
+void estimator_reset(EstimatorState &st, const float pose[3]);
+/** Re-baseline the encoders on the next frame, keeping the pose (after link loss). */
+void estimator_rebaseline(EstimatorState &st);
+/** Advance the estimate by one frame; writes sin/cos of the new theta for later stages. */
+void estimator_update(EstimatorState &st, const SensorSample &in, const Model &m, float *sin_theta,
+                      float *cos_theta);

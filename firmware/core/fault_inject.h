@@ -1,0 +1,43 @@
+/* Compile-time fault variants for rig self-tests (all off by default), kept in one place:
+ *   -DMH_FAULT_SLOW_STEP=N    busy-wait about N board cycles inside every control step
+ *   -DMH_FAULT_GAIN_SCALE=k   multiply the feedback gain 1/beta^2 by k
+ *   -DMH_FAULT_CHEAP_TRIG     use a crude sin/cos (error up to ~1e-3) instead of sinf/cosf */
+#pragma once
+#include <math.h>
+#include <stdint.h>
+#include "board.h"
+
+#ifndef MH_FAULT_GAIN_SCALE
+#define MH_FAULT_GAIN_SCALE 1.0f
+#endif
+
+/** Busy delay of the slow-step fault: about N 16-MHz cycles on any board (no-op when off). */
+static inline void fault_slow_step(void)
+{
+#ifdef MH_FAULT_SLOW_STEP
+    const uint32_t start = board_cycles();
+    const uint32_t ticks = (uint32_t)((float)(MH_FAULT_SLOW_STEP) * ((float)board_cycle_hz() / 16.0e6f));
+    while ((uint32_t)(board_cycles() - start) < ticks) {
+    }
+#endif
+}
+
+/** sin and cos of one angle: the trig every stage uses (crude under MH_FAULT_CHEAP_TRIG). */
+static inline void fault_sincos(float a, float *s, float *c)
+{
+#ifdef MH_FAULT_CHEAP_TRIG
+    /* range-reduce to [-pi, pi], then a parabola fit (Bhaskara-like, max error ~1e-3) */
+    const float two_pi = 6.28318530718f;
+    a -= two_pi * floorf((a + 3.14159265359f) / two_pi);
+    float ac = a + 1.57079632679f;
+    if (ac > 3.14159265359f) ac -= two_pi;
+    const float B = 1.27323954474f, C = -0.40528473456f, P = 0.225f;
+    float ys = B * a + C * a * fabsf(a);
+    float yc = B * ac + C * ac * fabsf(ac);
+    *s = P * (ys * fabsf(ys) - ys) + ys;
+    *c = P * (yc * fabsf(yc) - yc) + yc;
+#else
+    *s = sinf(a);
+    *c = cosf(a);
+#endif
+}

@@ -1,0 +1,24 @@
+/* Stage 3 (PIPELINE.md): boundary guard on tau_bar from the six ultrasonic rangers. */
+#pragma once
+#include <stdint.h>
+#include "params.h"
+
+#define MH_RANGER_COUNT 6
+
+/** The last HIL_RANGES and whether any has arrived since boot. */
+struct RangesState {
+    uint16_t range_mm[MH_RANGER_COUNT];
+    uint32_t time_us;
+    uint8_t seen;
+};
+
+/** Status bits the guard may raise (HIL_STATUS values). */
+enum { GUARD_BOUNDARY = 4, GUARD_RANGES_STALE = 32 };
+
+/** Forget all ranges (boot): the guard is off and not stale. */
+void ranges_clear(RangesState &r);
+/** Store one HIL_RANGES. */
+void ranges_store(RangesState &r, uint32_t time_us, const uint16_t range_mm[MH_RANGER_COUNT]);
+/** Apply the guard to tau_bar[0:2] at frame time now_us; returns status bits. */
+uint8_t guard_apply(const RangesState &r, uint32_t now_us, float sin_theta, float cos_theta,
+                    const Model &m, float tau_bar[3]);

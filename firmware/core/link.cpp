@@ -1,0 +1,63 @@
+/* MAVLink parse/send on channel 0 with the generated C (mavlink_frame_char, which is
+ * mavlink_parse_char's state machine with the bad-CRC result kept visible). */
+#include "link.h"
+#include "board.h"
+
+void link_init(Link &l)
+{
+    memset(&l, 0, sizeof l);
+    mavlink_reset_channel_status(MAVLINK_COMM_0);
+    mavlink_status_t *st = mavlink_get_channel_status(MAVLINK_COMM_0);
+    memset(st, 0, sizeof *st);
+}
+
+void link_reject(Link &l) { ++l.count.rejected; }
+
+static uint8_t length_ok(const mavlink_message_t &m)
+{
+    const mavlink_msg_entry_t *e = mavlink_get_msg_entry(m.msgid);
+    return e != NULL && m.len <= e->max_msg_len;
+}
+
+uint8_t link_feed(Link &l, uint8_t byte)
+{
+    mavlink_status_t status;
+    const uint8_t r = mavlink_frame_char(MAVLINK_COMM_0, byte, &l.rx, &status);
+    mavlink_status_t *chan = mavlink_get_channel_status(MAVLINK_COMM_0);
+    if (chan->buffer_overrun != l.overrun_seen) { /* declared length beyond any dialect message */
+        l.overrun_seen = chan->buffer_overrun;
+        ++l.count.rejected;
+    }
+    if (r == MAVLINK_FRAMING_INCOMPLETE) return 0;
+    if (r == MAVLINK_FRAMING_BAD_CRC) {
+        if (mavlink_get_msg_entry(l.rx.msgid) == NULL) ++l.count.rejected; /* unknown id */
+        else ++l.count.crc_errors;
+        return 0;
+    }
+    if (r != MAVLINK_FRAMING_OK || !length_ok(l.rx) || (l.rx.incompat_flags & MAVLINK_IFLAG_SIGNED)) {
+        ++l.count.rejected;
+        return 0;
+    }
+    if (l.rx.sysid == MH_SYSID && l.rx.compid == MH_COMPID) { /* our own frame echoed back */
+        ++l.count.rejected;
+        return 0;
+    }
+    if (l.have_seq) l.count.seq_gaps += (uint8_t)(l.rx.seq - l.last_seq - 1);
+    l.last_seq = l.rx.seq;
+    l.have_seq = 1;
+    ++l.count.frames_ok;
+    l.last_frame_bytes = link_wire_len(l.rx);
+    return 1;
+}
+
+uint16_t link_wire_len(const mavlink_message_t &msg)
+{
+    return (uint16_t)(msg.len + MAVLINK_NUM_NON_PAYLOAD_BYTES);
+}
+
+void link_send_tx(Link &l)
+{
+    uint8_t buf[MAVLINK_MAX_PAYLOAD_LEN + MAVLINK_NUM_NON_PAYLOAD_BYTES];
+    const uint16_t n = mavlink_msg_to_send_buffer(buf, &l.tx);
+    board_uart_write(buf, n);
+}

@@ -1,0 +1,36 @@
+/* MAVLink framing for the firmware: parse bytes into checked messages, count link health,
+ * and send a packed message through the board UART. */
+#pragma once
+#include <stdint.h>
+#include "mavlink_cfg.h"
+
+/** Link health counters reported in HIL_TELEMETRY (all wrap at 65536). */
+struct LinkCounters {
+    uint16_t frames_ok;
+    uint16_t crc_errors;
+    uint16_t rejected;
+    uint16_t seq_gaps;
+};
+
+/** Parser output, counters and the transmit scratch message. */
+struct Link {
+    mavlink_message_t rx;  /* last complete, accepted message */
+    mavlink_message_t tx;
+    LinkCounters count;
+    uint8_t last_seq;
+    uint8_t have_seq;
+    uint8_t overrun_seen;  /* parser's buffer_overrun counter at the last look */
+    uint16_t last_frame_bytes; /* wire length of the last accepted frame */
+};
+
+/** Fresh parser and counters. */
+void link_init(Link &l);
+/** Feed one byte; returns 1 when l.rx holds a valid frame (CRC ok, known id, sane length). */
+uint8_t link_feed(Link &l, uint8_t byte);
+/** Count a well-framed message the application rejects (wrong target, non-finite values);
+ *  it stays counted in frames_ok, which counts framing only. */
+void link_reject(Link &l);
+/** Serialize l.tx (already packed with mavlink_msg_*_pack_chan) and write it to the UART. */
+void link_send_tx(Link &l);
+/** Wire length of a packed message (for transmit-room checks). */
+uint16_t link_wire_len(const mavlink_message_t &msg);

@@ -1,0 +1,37 @@
+/* Small float32 helpers shared by the stages: angle wrap, finiteness, compensated sum. */
+#pragma once
+#include <math.h>
+
+static const float MH_PI = 3.14159265358979f;
+static const float MH_TWO_PI = 6.28318530717959f;
+static const float MH_INV_TWO_PI = 0.159154943091895f;
+
+/** Wrap an angle to (-pi, pi]. */
+static inline float wrap_pi(float a)
+{
+    if (a > -MH_PI && a <= MH_PI) return a;
+    return a - MH_TWO_PI * ceilf((a - MH_PI) * MH_INV_TWO_PI);
+}
+
+/** True when x is neither NaN nor infinite (valid without -ffast-math). */
+static inline bool is_finite(float x) { return (x - x) == 0.0f; }
+
+/** Kahan compensated sum: keeps a float32 accumulator exact to ~1 ulp over many small adds. */
+struct KahanSum {
+    float sum;
+    float comp;
+};
+
+static inline void kahan_set(KahanSum &k, float v)
+{
+    k.sum = v;
+    k.comp = 0.0f;
+}
+
+static inline void kahan_add(KahanSum &k, float v)
+{
+    const float y = v - k.comp;
+    const float t = k.sum + y;
+    k.comp = (t - k.sum) - y;
+    k.sum = t;
+}

@@ -1,0 +1,84 @@
+/* Parameter table access and the derived model constants. */
+#include "params.h"
+#include <math.h>
+#include <string.h>
+#include "fault_inject.h"
+
+static void param_info(int16_t index, ParamInfo &out) { rom_copy(&out, &MH_PARAM_TABLE[index], sizeof out); }
+
+void params_defaults(Params &p)
+{
+    for (int16_t i = 0; i < MH_PARAM_COUNT; ++i) {
+        ParamInfo info;
+        param_info(i, info);
+        p.value[i] = info.def;
+    }
+}
+
+int16_t params_find(const char *name)
+{
+    for (int16_t i = 0; i < MH_PARAM_COUNT; ++i) {
+        ParamInfo info;
+        param_info(i, info);
+        uint8_t k = 0;
+        while (k < MH_PARAM_NAME_LEN && info.name[k] != '\0' && info.name[k] == name[k]) ++k;
+        const bool table_done = (k == MH_PARAM_NAME_LEN) || info.name[k] == '\0';
+        const bool name_done = (k == MH_PARAM_NAME_LEN) || name[k] == '\0';
+        if (table_done && name_done) return i;
+    }
+    return -1;
+}
+
+ParamResult params_set(Params &p, int16_t index, float v)
+{
+    if (index < 0 || index >= MH_PARAM_COUNT) return PARAM_UNKNOWN;
+    ParamInfo info;
+    param_info(index, info);
+    if (!(v >= info.min && v <= info.max)) return PARAM_OUT_OF_RANGE; /* also rejects NaN */
+    if (info.integer && floorf(v) != v) return PARAM_NOT_INTEGER;
+    p.value[index] = v;
+    return PARAM_OK;
+}
+
+uint8_t params_name(int16_t index, char out[MH_PARAM_NAME_LEN])
+{
+    if (index < 0 || index >= MH_PARAM_COUNT) return 0;
+    ParamInfo info;
+    param_info(index, info);
+    memcpy(out, info.name, MH_PARAM_NAME_LEN);
+    return 1;
+}
+
+void model_from_params(const Params &p, Model &m)
+{
+    const float *v = p.value;
+    const float rate = v[P_CTRL_RATE];
+    m.dt = 1.0f / rate;
+    m.r = v[P_R_WHEEL];
+    const float d = v[P_D_CENTER];
+    const float sin_arm = sinf(0.785398163397448f - v[P_PHI]);
+    m.lever = 2.0f * d * sin_arm;
+    m.inv_4l2 = 1.0f / (4.0f * m.lever * m.lever);
+    const float wheel = v[P_M_WHEEL] + v[P_I_WHEEL] / (m.r * m.r);
+    m.m0 = 4.0f * wheel;
+    m.j0 = 8.0f * wheel * d * d * sin_arm * sin_arm;
+    m.k_pd = v[P_PD_RATIO];
+    m.k_s = (1.0f / (v[P_BETA] * v[P_BETA])) * (MH_FAULT_GAIN_SCALE);
+    m.dt_gamma_inv[0] = m.dt / v[P_GAMMA_1];
+    m.dt_gamma_inv[1] = m.dt / v[P_GAMMA_2];
+    m.dt_gamma_inv[2] = m.dt / v[P_GAMMA_3];
+    m.lam0[0] = v[P_LAM0_1];
+    m.lam0[1] = v[P_LAM0_2];
+    m.lam0[2] = v[P_LAM0_3];
+    m.fric = v[P_FRIC];
+    m.fric_band_r = v[P_FRIC_DEADBAND] * m.r;
+    m.tau_max = v[P_TAU_MAX];
+    m.enc_to_rate = 6.28318530717959f / (v[P_ENC_CPR] * m.dt);
+    m.guard_dist = v[P_GUARD_DIST];
+    m.guard_gain = v[P_GUARD_GAIN];
+    m.range_timeout_us = (uint32_t)(v[P_RANGE_TIMEOUT] * 1.0e6f);
+    m.telem_div = (uint16_t)v[P_TELEM_DIV];
+    m.link_loss_n = (uint16_t)v[P_LINK_LOSS_N];
+    m.period_us = (uint32_t)(1.0e6f / rate);
+    m.adaptive = v[P_CTRL_MODE] >= 0.5f ? 1 : 0;
+}

@@ -1,0 +1,46 @@
+/* Run-time parameters: values in RAM, names/defaults/ranges from the generated ROM table,
+ * and the derived model constants every stage needs (recomputed on each change). */
+#pragma once
+#include <stdint.h>
+#include "params_gen.h"
+
+/** Current value of every parameter, indexed by ParamIndex. */
+struct Params {
+    float value[MH_PARAM_COUNT];
+};
+
+/** Constants derived from Params (so the step does no divisions or trig for them). */
+struct Model {
+    float dt;          /* 1 / CTRL_RATE */
+    float r;           /* wheel radius */
+    float lever;       /* L = 2 d sin(pi/4 - phi) */
+    float inv_4l2;     /* 1 / (4 L^2) */
+    float m0, j0;      /* G0 = diag(M0, M0, J0) */
+    float k_pd;        /* PD_RATIO */
+    float k_s;         /* 1/beta^2 (times the gain fault scale) */
+    float dt_gamma_inv[3]; /* dt / GAMMA_i */
+    float lam0[3];
+    float fric;
+    float fric_band_r; /* FRIC_DEADBAND * r: compare against J R^T vr without dividing */
+    float tau_max;
+    float enc_to_rate; /* 2 pi / (ENC_CPR * dt): ticks per step -> rad/s */
+    float guard_dist, guard_gain;
+    uint32_t range_timeout_us;
+    uint16_t telem_div;
+    uint16_t link_loss_n;
+    uint32_t period_us; /* control period in board microseconds */
+    uint8_t adaptive;  /* CTRL_MODE == 1 */
+};
+
+enum ParamResult { PARAM_OK = 0, PARAM_UNKNOWN = 1, PARAM_OUT_OF_RANGE = 2, PARAM_NOT_INTEGER = 3 };
+
+/** Fill every parameter with its default. */
+void params_defaults(Params &p);
+/** Index of the parameter whose name matches the first 16 chars of name (NUL ends it), or -1. */
+int16_t params_find(const char *name);
+/** Set parameter index to v after a range (and integer) check; nothing changes when rejected. */
+ParamResult params_set(Params &p, int16_t index, float v);
+/** Copy the parameter's 16-byte name (NUL-padded) into out; returns 0 for a bad index. */
+uint8_t params_name(int16_t index, char out[MH_PARAM_NAME_LEN]);
+/** Derive the model constants from the parameter values. */
+void model_from_params(const Params &p, Model &m);

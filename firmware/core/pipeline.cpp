@@ -1,0 +1,73 @@
+/* Orchestration of the four stages for one control step. */
+#include "pipeline.h"
+#include "fault_inject.h"
+
+static const uint8_t STATUS_ACTIVE = 1;
+
+void pipeline_init(Pipeline &pl, const Model &m)
+{
+    const float zero[3] = {0.0f, 0.0f, 0.0f};
+    pipeline_reset(pl, m, zero);
+    ranges_clear(pl.ranges);
+}
+
+void pipeline_reset(Pipeline &pl, const Model &m, const float pose[3])
+{
+    estimator_reset(pl.est, pose);
+    adapt_reset(pl.adapt, m);
+    for (uint8_t i = 0; i < 3; ++i) pl.tau_bar[i] = pl.s[i] = 0.0f;
+}
+
+static uint8_t control_stages(const RangesState &ranges, const Model &m, uint32_t time_us,
+                              const ControlInput &ci, const float lam[3], ControlOutput &co,
+                              float torque[4])
+{
+    controller_tau_bar(ci, lam, m, co);
+    uint8_t status = guard_apply(ranges, time_us, ci.sin_theta, ci.cos_theta, m, co.tau_bar);
+    status |= allocation_wheel_torques(co.tau_bar, ci.vr, ci.sin_theta, ci.cos_theta, m, torque);
+    return status;
+}
+
+uint8_t pipeline_step(Pipeline &pl, const Model &m, const StepInput &in, float torque[4])
+{
+    fault_slow_step();
+    ControlInput ci;
+    estimator_update(pl.est, in.sensors, m, &ci.sin_theta, &ci.cos_theta);
+    const float p[3] = {pl.est.x.sum, pl.est.y.sum, pl.est.theta};
+    ci.p = p;
+    ci.v = pl.est.vel;
+    ci.pr = in.ref_pos;
+    ci.vr = in.ref_vel;
+    ci.ar = in.ref_acc;
+    float lam[3];
+    if (m.adaptive) adapt_values(pl.adapt, lam);
+    else for (uint8_t i = 0; i < 3; ++i) lam[i] = m.lam0[i];
+    ControlOutput co;
+    const uint8_t status = control_stages(pl.ranges, m, in.time_us, ci, lam, co, torque);
+    controller_adapt(pl.adapt, co, m);
+    for (uint8_t i = 0; i < 3; ++i) {
+        pl.tau_bar[i] = co.tau_bar[i];
+        pl.s[i] = co.s[i];
+    }
+    return (uint8_t)(status | STATUS_ACTIVE);
+}
+
+uint8_t pipeline_control(const Pipeline &pl, const Model &m, uint32_t time_us, const float p[3],
+                         const float v[3], const float pr[3], const float vr[3], const float ar[3],
+                         float torque[4], float tau_bar[3])
+{
+    ControlInput ci;
+    fault_sincos(p[2], &ci.sin_theta, &ci.cos_theta);
+    ci.p = p;
+    ci.v = v;
+    ci.pr = pr;
+    ci.vr = vr;
+    ci.ar = ar;
+    float lam[3];
+    if (m.adaptive) adapt_values(pl.adapt, lam);
+    else for (uint8_t i = 0; i < 3; ++i) lam[i] = m.lam0[i];
+    ControlOutput co;
+    const uint8_t status = control_stages(pl.ranges, m, time_us, ci, lam, co, torque);
+    for (uint8_t i = 0; i < 3; ++i) tau_bar[i] = co.tau_bar[i];
+    return (uint8_t)(status | STATUS_ACTIVE);
+}

@@ -1,0 +1,36 @@
+/* The whole control step of PIPELINE.md: estimator -> controller -> guard -> allocation.
+ * Shared by the firmware app and the host C API, so both run exactly the same code. */
+#pragma once
+#include <stdint.h>
+#include "allocation.h"
+#include "controller.h"
+#include "estimator.h"
+#include "guard.h"
+#include "params.h"
+
+/** Everything the pipeline remembers between steps. */
+struct Pipeline {
+    EstimatorState est;
+    AdaptState adapt;
+    RangesState ranges;
+    float tau_bar[3];  /* last step's (after the guard) */
+    float s[3];        /* last step's sliding variable */
+};
+
+/** One HIL_SENSOR_FRAME as the pipeline sees it. */
+struct StepInput {
+    uint32_t time_us;
+    float ref_pos[3], ref_vel[3], ref_acc[3];
+    SensorSample sensors;
+};
+
+/** Boot state: pose 0, Lambda_hat = LAM0, no ranges. */
+void pipeline_init(Pipeline &pl, const Model &m);
+/** HIL_RESET: set the pose, Lambda_hat = LAM0, next frame is the first. */
+void pipeline_reset(Pipeline &pl, const Model &m, const float pose[3]);
+/** One control step; writes four wheel torques and returns HIL_STATUS bits (ACTIVE included). */
+uint8_t pipeline_step(Pipeline &pl, const Model &m, const StepInput &in, float torque[4]);
+/** Controller + guard + allocation for a given estimator state (no estimator, no adaptation). */
+uint8_t pipeline_control(const Pipeline &pl, const Model &m, uint32_t time_us, const float p[3],
+                         const float v[3], const float pr[3], const float vr[3], const float ar[3],
+                         float torque[4], float tau_bar[3]);

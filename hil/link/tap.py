@@ -1,0 +1,69 @@
+"""A transparent wrapper that reports both directions of a link (like pyserial's spy://)."""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+from hil.link.base import Link, RxChunk
+
+OnTx = Callable[[bytes, int, int], None]
+OnRx = Callable[[RxChunk], None]
+
+
+class TapLink(Link):
+    """Passes everything to ``inner``, calling ``on_tx(data, host_ns, link_ns)`` for each write
+    and ``on_rx(chunk)`` for each chunk read; the caller sees the inner link unchanged."""
+
+    def __init__(self, inner: Link, on_tx: OnTx | None = None, on_rx: OnRx | None = None):
+        super().__init__()
+        self.inner = inner
+        self.on_tx = on_tx
+        self.on_rx = on_rx
+
+    @property
+    def kind(self) -> str:  # type: ignore[override]
+        return self.inner.kind
+
+    @property
+    def lockstep(self) -> bool:  # type: ignore[override]
+        return self.inner.lockstep
+
+    def write(self, data: bytes) -> None:
+        data = bytes(data)
+        link_ns = self.inner.now_ns()
+        self.inner.write(data)
+        if self.on_tx is not None and data:
+            self.on_tx(data, time.monotonic_ns(), link_ns)
+
+    def poll(self, timeout_s: float) -> list[RxChunk]:
+        return self._seen(self.inner.poll(timeout_s))
+
+    def advance_to(self, t_ns: int) -> list[RxChunk]:
+        return self._seen(self.inner.advance_to(t_ns))
+
+    def now_ns(self) -> int:
+        return self.inner.now_ns()
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+    def close(self) -> None:
+        self.inner.close()
+        super().close()
+
+    @property
+    def closed(self) -> bool:
+        return self.inner.closed
+
+    def __getattr__(self, name):
+        # only reached for attributes TapLink lacks: peek, poke, cycle, state, process ...
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+    def _seen(self, chunks: list[RxChunk]) -> list[RxChunk]:
+        if self.on_rx is not None:
+            for chunk in chunks:
+                self.on_rx(chunk)
+        return chunks

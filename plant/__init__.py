@@ -1,0 +1,5 @@
+"""Plant simulator of the mecanum robot and the float64 reference of the firmware pipeline.
+
+Entry points: `plant.world.World` (steppable closed-loop world the rig drives),
+`plant.sim.run_closed_loop` (world + reference controller), `plant.reference.Pipeline`.
+"""

@@ -1,0 +1,101 @@
+"""`hil sim`: closed loop with the float64 reference (no link); prints metrics, optionally plots."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .errors import PlantError
+from .params import ControllerParams
+from .scenarios import NAMES
+from .uncertainty import VARIATIONS
+from .world import WorldConfig
+
+JSON_KEYS = ("rms_position_error_m", "max_position_error_m", "rms_heading_error_deg", "energy_tau2",
+             "final_position_error_m", "boundary_contacts", "sim_s", "wall_s")
+
+
+class _ArgError(Exception):
+    """An argument error to report in one line with exit code 2."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the `hil sim` options to a parser."""
+    parser.add_argument("--scenario", default="rect", help=f"one of {', '.join(NAMES)} (default rect)")
+    parser.add_argument("--controller", default="both", help="h2, ah2 or both (default both)")
+    parser.add_argument("--uncertainty", type=float, default=0.2, help="fraction on m_p, l, I_p (default 0.2)")
+    parser.add_argument("--variation", default="const", help=f"one of {', '.join(VARIATIONS)} (default const)")
+    parser.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the trajectory's length)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the sensor noise and parameter variation")
+    parser.add_argument("--physics-rate", type=float, default=200.0, help="RK4 rate in Hz (multiple of 100)")
+    parser.add_argument("--no-noise", action="store_true", help="turn all sensor noise off")
+    parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                        help="override a params.toml parameter, e.g. --param BETA=0.4 (repeatable)")
+    parser.add_argument("--json", action="store_true", help="print metrics as JSON")
+    parser.add_argument("--plot", metavar="DIR", default=None, help="write the comparison figures (PNG) to DIR")
+
+
+def _controllers(name: str) -> list[str]:
+    if name == "both":
+        return ["h2", "ah2"]
+    if name in ("h2", "ah2"):
+        return [name]
+    raise _ArgError(f"--controller {name!r} unknown; use h2, ah2 or both")
+
+
+def _overrides(items: list[str]) -> dict[str, float]:
+    out = {}
+    for it in items:
+        name, sep, val = it.partition("=")
+        if not sep:
+            raise _ArgError(f"--param {it!r} must look like NAME=VALUE, e.g. BETA=0.4")
+        try:
+            out[name.strip()] = float(val)
+        except ValueError:
+            raise _ArgError(f"--param {it!r}: {val!r} is not a number") from None
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the simulation(s) of the parsed arguments; 0 on success, 2 on an argument error."""
+    from .sim import run_closed_loop
+    try:
+        if args.scenario not in NAMES:
+            raise _ArgError(f"--scenario {args.scenario!r} unknown; use one of {', '.join(NAMES)}")
+        if args.variation not in VARIATIONS:
+            raise _ArgError(f"--variation {args.variation!r} unknown; use one of {', '.join(VARIATIONS)}")
+        ctrls = _controllers(args.controller)
+        cparams = ControllerParams.from_toml(**_overrides(args.param))
+        cfgs = [WorldConfig(scenario=args.scenario, controller=c, uncertainty=args.uncertainty, variation=args.variation,
+                            seed=args.seed, duration_s=args.duration, physics_rate_hz=args.physics_rate,
+                            sensor_noise=not args.no_noise) for c in ctrls]
+    except (_ArgError, PlantError) as exc:
+        print(f"hil sim: error: {exc}", file=sys.stderr)
+        return 2
+    results = {c.controller: run_closed_loop(c, cparams) for c in cfgs}
+    if args.json:
+        objs = {k: {key: r.metrics[key] for key in JSON_KEYS} for k, r in results.items()}
+        print(json.dumps(objs[ctrls[0]] if len(objs) == 1 else objs, indent=2))
+    else:
+        print(f"scenario {args.scenario}, uncertainty {args.uncertainty:g} ({args.variation}), seed {args.seed}")
+        print(f"{'metric':28s}" + "".join(f"{k.upper():>14s}" for k in results))
+        for key in JSON_KEYS:
+            print(f"{key:28s}" + "".join(f"{r.metrics[key]:14.6g}" for r in results.values()))
+    if args.plot:
+        from .plots import plot_comparison
+        paths = plot_comparison({k.upper(): r for k, r in results.items()}, Path(args.plot))
+        if not args.json:
+            print("figures: " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Stand-alone entry point: python -m plant.cli_sim ..."""
+    parser = argparse.ArgumentParser(prog="hil sim", description=__doc__)
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,7 @@
+"""Float64 reference of the firmware control pipeline (firmware/PIPELINE.md), stage by stage."""
+from ..params import ControllerParams
+from .pipeline import Pipeline, StepOutput, STATUS_ACTIVE, STATUS_LINK_LOSS, STATUS_BOUNDARY, \
+    STATUS_SATURATED, STATUS_OVERRUN, STATUS_RANGES_STALE
+
+__all__ = ["ControllerParams", "Pipeline", "StepOutput", "STATUS_ACTIVE", "STATUS_LINK_LOSS", "STATUS_BOUNDARY",
+           "STATUS_SATURATED", "STATUS_OVERRUN", "STATUS_RANGES_STALE"]

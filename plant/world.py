@@ -1,0 +1,243 @@
+"""The steppable closed-loop world: robot dynamics, desired trajectory, true-parameter variation,
+sensors and metrics. The rig drives it with the firmware over a link; plant.sim with the reference.
+
+Integrator: fixed-step classical RK4 at physics_rate_hz (default 200 Hz, 2 substeps per 10 ms
+control period) with the wheel torques held (zero-order hold) over the control period and the true
+parameters held at their value at the period's start. Fixed-step so a run is deterministic and
+lockstep with the control rate; RK4 because the smoothed-friction dynamics are smooth, and at h = 5 ms
+it is stable for the friction's stiffest mode (fric_eps = 0.1 rad/s gives |lambda| h ~ 1.4 < 2.78)
+and its error is far below the sensor quantization (see plant/README.md).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Optional, Sequence
+
+from .dynamics import derivs, plant_coeffs
+from .errors import ConfigError
+from .params import HilConstants, RobotParams
+from .scenarios import Scenario, make as make_scenario
+from .sensors import SensorConfig, SensorSuite, wrap_pi
+from .uncertainty import VARIATIONS, UncertaintyConfig, UncertaintyModel
+
+CONTROLLERS = ("h2", "ah2")
+CHASSIS_HALF = (0.40, 0.194)      # half length, half width of the 0.80 m x 0.388 m chassis
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Everything that defines one closed-loop run of the world."""
+
+    scenario: str = "rect"
+    controller: str = "ah2"
+    uncertainty: float = 0.2
+    variation: str = "const"
+    seed: int = 0
+    control_rate_hz: float = 100.0
+    physics_rate_hz: float = 200.0
+    duration_s: Optional[float] = None
+    sensor_noise: bool = True
+    scenario_overrides: dict = field(default_factory=dict)
+    robot: RobotParams = field(default_factory=RobotParams)
+    sensors: Optional[SensorConfig] = None
+    cpr: float = 1320.0
+
+    def __post_init__(self) -> None:
+        if self.controller not in CONTROLLERS:
+            raise ConfigError(f"unknown controller {self.controller!r}; use one of {', '.join(CONTROLLERS)}")
+        if self.variation not in VARIATIONS:
+            raise ConfigError(f"unknown variation {self.variation!r}; use one of {', '.join(VARIATIONS)}")
+        if not 0.0 <= self.uncertainty < 1.0:
+            raise ConfigError(f"uncertainty {self.uncertainty!r} must be in [0, 1); e.g. 0.2 for 20 %")
+        if not self.control_rate_hz > 0.0:
+            raise ConfigError(f"control_rate_hz={self.control_rate_hz!r} must be > 0")
+        ratio = self.physics_rate_hz / self.control_rate_hz
+        if ratio < 1.0 or abs(ratio - round(ratio)) > 1e-9:
+            raise ConfigError(f"physics_rate_hz={self.physics_rate_hz!r} must be a whole multiple of control_rate_hz={self.control_rate_hz!r}")
+        if self.duration_s is not None and not self.duration_s > 0.0:
+            raise ConfigError(f"duration_s={self.duration_s!r} must be > 0 or None (the trajectory's length)")
+
+
+class World:
+    """One robot in one scenario: sensor_frame() / ranges_due() out, advance(torque4) in."""
+
+    def __init__(self, config: WorldConfig, constants: Optional[HilConstants] = None):
+        """Build scenario, trajectory, uncertainty and sensors; then reset()."""
+        self.config = config
+        self.constants = constants or HilConstants.from_toml()
+        self.scenario: Scenario = make_scenario(config.scenario, **config.scenario_overrides)
+        self.trajectory = self.scenario.trajectory()
+        self.dt = 1.0 / config.control_rate_hz
+        self.n_sub = int(round(config.physics_rate_hz / config.control_rate_hz))
+        dur = config.duration_s if config.duration_s is not None else self.trajectory.duration_s
+        self.n_steps = int(math.ceil(dur * config.control_rate_hz - 1e-9))
+        self.uncertainty = UncertaintyModel(config.robot, UncertaintyConfig(
+            fraction=config.uncertainty, variation=config.variation, seed=config.seed,
+            step_time_s=self.scenario.payload_time_frac * self.trajectory.motion_s,
+            payload_kg=self.scenario.payload_kg))
+        self.sensor_config = config.sensors or SensorConfig(noise=config.sensor_noise, seed=config.seed)
+        self.reset()
+
+    # ---- run control -------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to t = 0 at the start pose, at rest; new sensor realisation from the seed; metrics cleared."""
+        x, y, th = self.trajectory.start_pose
+        self._s = [x, y, th, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        self._k = 0
+        self._torque = (0.0, 0.0, 0.0, 0.0)
+        self._params = self.uncertainty.true_params(0.0)
+        self._coeffs = plant_coeffs(self._params)
+        self._sensors = SensorSuite(self.sensor_config, self.constants, self.config.cpr, self.config.control_rate_hz)
+        self._next_ping_k = 0
+        self._ping_every = self.config.control_rate_hz / self.sensor_config.ping_rate_hz
+        self._frame_cache: Optional[tuple[int, dict]] = None
+        self._sum_e2 = 0.0
+        self._max_e = 0.0
+        self._sum_th2 = 0.0
+        self._n_err = 0
+        self._energy = 0.0
+        self._contacts = 0
+        self._in_contact = self._corner_contact()
+
+    def initial_pose(self) -> tuple[float, float, float]:
+        """The pose to send in HIL_RESET (the robot's true start pose)."""
+        return tuple(self.trajectory.start_pose)  # type: ignore[return-value]
+
+    @property
+    def time_s(self) -> float:
+        """Simulation time (s)."""
+        return self._k * self.dt
+
+    @property
+    def time_us(self) -> int:
+        """Simulation time in whole microseconds, wrapped to uint32 as on the wire."""
+        return int(round(self._k * self.dt * 1e6)) & 0xFFFFFFFF
+
+    @property
+    def done(self) -> bool:
+        """True once duration_s (or the trajectory's length) has been simulated."""
+        return self._k >= self.n_steps
+
+    # ---- sensors -----------------------------------------------------------------------------
+    def reference(self, t: Optional[float] = None):
+        """Desired (p, v, a) at time t (default now)."""
+        return self.trajectory.sample(self.time_s if t is None else t)
+
+    def sensor_frame(self) -> dict:
+        """The HIL_SENSOR_FRAME fields at the current time (one IMU sample per control period; cached)."""
+        if self._frame_cache is not None and self._frame_cache[0] == self._k:
+            return self._frame_cache[1]
+        s = self._s
+        pr, vr, ar = self.trajectory.sample(self.time_s)
+        t0, t1, t2, t3 = (T / self._coeffs.r for T in self._torque)
+        ax, ay, _aw, *_ = derivs(s[2], s[3], s[4], s[5], t0, t1, t2, t3, self._coeffs)
+        acc, gyro, heading = self._sensors.imu((ax, ay), s[2], s[5])
+        frame = {"time_us": self.time_us, "ref_pos": pr, "ref_vel": vr, "ref_acc": ar,
+                 "enc": self._sensors.encoders(s[6:10]), "acc": acc, "gyro_z": gyro, "heading": heading}
+        self._frame_cache = (self._k, frame)
+        return frame
+
+    def ranges_due(self) -> Optional[dict]:
+        """A HIL_RANGES dict (time_us, range_mm[6]) when a ping is due at the current time, else None."""
+        if self._k < self._next_ping_k:
+            return None
+        n = math.floor(self._k / self._ping_every) + 1
+        self._next_ping_k = int(math.ceil(n * self._ping_every - 1e-9))
+        return {"time_us": self.time_us, "range_mm": self._sensors.ranges(self._s[:3], self.scenario.arena)}
+
+    # ---- physics -----------------------------------------------------------------------------
+    def advance(self, torque4: Sequence[float]) -> None:
+        """Integrate one control period with the four wheel torques (N.m, FL FR RL RR) held."""
+        if len(torque4) != 4:
+            raise ConfigError(f"advance() needs 4 wheel torques (FL, FR, RL, RR), got {len(torque4)}")
+        lim = self._params.tau_max
+        T = [min(lim, max(-lim, float(v))) for v in torque4]
+        if not all(math.isfinite(v) for v in T):
+            raise ConfigError(f"advance() got a non-finite torque {list(torque4)!r}; check the controller output")
+        self._torque = tuple(T)
+        if self.uncertainty.time_varying:
+            self._params = self.uncertainty.true_params(self.time_s)
+            self._coeffs = plant_coeffs(self._params)
+        k = self._coeffs
+        ir = 1.0 / k.r
+        t0, t1, t2, t3 = T[0] * ir, T[1] * ir, T[2] * ir, T[3] * ir
+        h = self.dt / self.n_sub
+        x, y, th, vx, vy, w, q0, q1, q2, q3 = self._s
+        hh, h6 = 0.5 * h, h / 6.0
+        for _ in range(self.n_sub):
+            a1x, a1y, a1w, p10, p11, p12, p13 = derivs(th, vx, vy, w, t0, t1, t2, t3, k)
+            v2x, v2y, v2w = vx + hh * a1x, vy + hh * a1y, w + hh * a1w
+            a2x, a2y, a2w, p20, p21, p22, p23 = derivs(th + hh * w, v2x, v2y, v2w, t0, t1, t2, t3, k)
+            v3x, v3y, v3w = vx + hh * a2x, vy + hh * a2y, w + hh * a2w
+            a3x, a3y, a3w, p30, p31, p32, p33 = derivs(th + hh * v2w, v3x, v3y, v3w, t0, t1, t2, t3, k)
+            v4x, v4y, v4w = vx + h * a3x, vy + h * a3y, w + h * a3w
+            a4x, a4y, a4w, p40, p41, p42, p43 = derivs(th + h * v3w, v4x, v4y, v4w, t0, t1, t2, t3, k)
+            x += h6 * (vx + 2.0 * (v2x + v3x) + v4x)
+            y += h6 * (vy + 2.0 * (v2y + v3y) + v4y)
+            th += h6 * (w + 2.0 * (v2w + v3w) + v4w)
+            q0 += h6 * (p10 + 2.0 * (p20 + p30) + p40)
+            q1 += h6 * (p11 + 2.0 * (p21 + p31) + p41)
+            q2 += h6 * (p12 + 2.0 * (p22 + p32) + p42)
+            q3 += h6 * (p13 + 2.0 * (p23 + p33) + p43)
+            vx += h6 * (a1x + 2.0 * (a2x + a3x) + a4x)
+            vy += h6 * (a1y + 2.0 * (a2y + a3y) + a4y)
+            w += h6 * (a1w + 2.0 * (a2w + a3w) + a4w)
+        self._s = [x, y, th, vx, vy, w, q0, q1, q2, q3]
+        self._k += 1
+        self._energy += (T[0] * T[0] + T[1] * T[1] + T[2] * T[2] + T[3] * T[3]) * self.dt
+        pr, _, _ = self.trajectory.sample(self.time_s)
+        ex, ey = x - pr[0], y - pr[1]
+        e2 = ex * ex + ey * ey
+        self._sum_e2 += e2
+        if e2 > self._max_e:
+            self._max_e = e2
+        eth = wrap_pi(th - pr[2])
+        self._sum_th2 += eth * eth
+        self._n_err += 1
+        if self.scenario.arena is not None:
+            c = self._corner_contact()
+            if c and not self._in_contact:
+                self._contacts += 1
+            self._in_contact = c
+
+    def _corner_contact(self) -> bool:
+        """True when a chassis corner is at or beyond a wall."""
+        arena = self.scenario.arena
+        if arena is None:
+            return False
+        x, y, th = self._s[0], self._s[1], self._s[2]
+        cs, sn = math.cos(th), math.sin(th)
+        for sx in (-1.0, 1.0):
+            for sy in (-1.0, 1.0):
+                bx, by = sx * CHASSIS_HALF[0], sy * CHASSIS_HALF[1]
+                px, py = x + cs * bx - sn * by, y + sn * bx + cs * by
+                if px <= arena[0] or px >= arena[2] or py <= arena[1] or py >= arena[3]:
+                    return True
+        return False
+
+    # ---- read-outs ---------------------------------------------------------------------------
+    def truth(self) -> dict:
+        """True state: t, pose, vel, true params (dict) and wheel rates (rad/s)."""
+        s, p = self._s, self._params
+        _, _, _, w0, w1, w2, w3 = derivs(s[2], s[3], s[4], s[5], 0.0, 0.0, 0.0, 0.0, self._coeffs)
+        return {"t": self.time_s, "pose": tuple(s[0:3]), "vel": tuple(s[3:6]), "wheel_angles": tuple(s[6:10]),
+                "params": {"m_p": p.m_p, "l": p.l, "I_p": p.I_p, "lambda": p.lam, "fric": p.fric},
+                "wheel_rates": (w0, w1, w2, w3)}
+
+    def metrics(self) -> dict[str, Any]:
+        """Run metrics so far (errors sampled at every control instant after the first advance)."""
+        n = max(self._n_err, 1)
+        pr, _, _ = self.trajectory.sample(self.time_s)
+        s = self._s
+        return {
+            "scenario": self.config.scenario, "controller": self.config.controller,
+            "uncertainty": self.config.uncertainty, "variation": self.config.variation, "seed": self.config.seed,
+            "rms_position_error_m": math.sqrt(self._sum_e2 / n),
+            "max_position_error_m": math.sqrt(self._max_e),
+            "rms_heading_error_deg": math.degrees(math.sqrt(self._sum_th2 / n)),
+            "energy_tau2": self._energy,
+            "final_position_error_m": math.hypot(s[0] - pr[0], s[1] - pr[1]),
+            "boundary_contacts": self._contacts,
+            "sim_s": self.time_s,
+        }

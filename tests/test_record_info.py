@@ -1,0 +1,63 @@
+"""info(), format_info() and the bench figures on real files."""
+
+from __future__ import annotations
+
+import json
+
+from hil.record import format_info, info
+from hil.record.bench import measure
+from hil.record.sample import SESSION_METADATA, write_sample
+
+
+def test_info_counts_duration_and_metadata(tmp_path):
+    n = write_sample(tmp_path / "s.mcap", steps=100)
+    d = info(tmp_path / "s.mcap")
+    json.dumps(d)  # the --json form must serialise as is
+    assert d["message_count"] == n and not d["truncated"] and d["bytes_lost"] == 0
+    counts = {c["topic"]: c["count"] for c in d["channels"]}
+    assert counts == {"/events": 10, "/link/rx": 100, "/link/tx": 100, "/plant/truth": 100,
+                      "/reference/step": 100}
+    assert d["start_ns"] == 0 and d["end_ns"] == 99 * 10_000_000 + 500_000
+    assert abs(d["duration_s"] - 0.9905) < 1e-9
+    assert d["metadata"]["hil.session"] == SESSION_METADATA
+    assert d["metadata"]["hil.result"] == {"steps": "100"}
+
+
+def test_format_info_is_a_table(tmp_path):
+    write_sample(tmp_path / "s.mcap", steps=20)
+    path = tmp_path / "s.mcap"
+    path.write_bytes(path.read_bytes()[:-100])  # lose the footer
+    text = format_info(info(path))
+    assert "TRUNCATED" in text and "hil recover" in text
+    rows = {line.split()[0]: line.split() for line in text.splitlines()
+            if line.startswith("/")}
+    assert rows["/link/tx"][1:4] == ["hil.raw.v1", "-", "20"]
+    assert rows["/events"][2] == "foxglove.Log"
+    assert "scenario" in text and "circle" in text
+
+
+def test_bench_reports_throughput():
+    figures = measure(n=2000)
+    assert figures["messages"] == 2000 and figures["read_count"] == 2000
+    assert figures["write_msgs_per_s"] > 0 and figures["read_msgs_per_s"] > 0
+
+
+def test_log_time_order_sorts_stably(tmp_path):
+    from hil.record import Recorder, open_recording
+    with Recorder(tmp_path / "o.mcap") as rec:
+        for t in (30, 10, 20, 10):
+            rec.json("/plant/truth", {"t": t, "order": t * 10 + 1}, t)
+        rec.raw("rx", b"z", 5, 10)
+    r = open_recording(tmp_path / "o.mcap")
+    assert [m[1] for m in r.iter_messages()] == [30, 10, 20, 10, 10]
+    ordered = list(r.iter_messages(log_time_order=True))
+    assert [m[1] for m in ordered] == [10, 10, 10, 20, 30]
+    assert [m[0] for m in ordered[:3]] == ["/plant/truth", "/plant/truth", "/link/rx"]
+
+
+def test_session_metadata_makes_strings():
+    from hil.record import session_metadata
+    assert session_metadata(seed=7, baud=1_000_000, parameters={"BETA": 0.3}, target="host",
+                            git_revision=None) == {
+        "seed": "7", "baud": "1000000", "parameters": '{"BETA": 0.3}', "target": "host",
+        "git_revision": ""}
