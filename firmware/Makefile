@@ -135,3 +135,12 @@ clean:
 	rm -rf $(AVR_DIR) $(HOST_DIR) $(GEN) $(BUILD)/sketch
 
 -include $(AVR_OBJ:.o=.d) $(HOST_BIN_OBJ:.o=.d) $(HOST_LIB_OBJ:.o=.d)
+
+# ---- AVR stage benchmark (firmware/bench/stage_cycles.cpp; run with firmware/bench/stage_cycles.py) ----
+BENCH_ELF := $(AVR_DIR)/stage_cycles.elf
+BENCH_OBJ := $(patsubst $(FW_DIR)/%.cpp,$(AVR_DIR)/obj/%.o,$(filter-out $(FW_DIR)/core/app.cpp $(FW_DIR)/core/link.cpp,$(CORE_SRC)) \
+             $(FW_DIR)/boards/avr/board_avr.cpp $(FW_DIR)/bench/stage_cycles.cpp)
+.PHONY: bench-avr
+bench-avr: $(BENCH_ELF)
+$(BENCH_ELF): $(BENCH_OBJ)
+	$(AVR_CXX) $(AVR_FLAGS) $^ $(AVR_LDFLAGS) -o $@

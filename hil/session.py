@@ -276,11 +276,25 @@ class Session:
 
     # ---------------------------------------------------------------- protocol
     def _handshake(self) -> None:
-        t_hb, hb = self._wait_for(lambda m: m.get_type() == "HEARTBEAT", self.cfg.handshake_timeout_s,
-                                  "HEARTBEAT (the firmware announces itself at boot)")
-        self._send(self.encoder.heartbeat())
-        _, info = self._wait_for(lambda m: m.get_type() == "HIL_FIRMWARE_INFO", self.cfg.timeout_s,
-                                 "HIL_FIRMWARE_INFO in answer to the rig's HEARTBEAT")
+        """HEARTBEAT from the rig until the firmware answers with HIL_FIRMWARE_INFO.
+
+        Repeated, because bytes sent while the MCU boots (or before the host build's
+        pty has a reader) are lost, as on a real board.
+        """
+        deadline = time.monotonic() + self.cfg.handshake_timeout_s * (1 if self.cfg.kind != "sim" else 20)
+        link_deadline = self._link_now() + int(self.cfg.handshake_timeout_s * 1e9)
+        info = None
+        while info is None:
+            self._send(self.encoder.heartbeat())
+            try:
+                _, info = self._wait_for(lambda m: m.get_type() == "HIL_FIRMWARE_INFO", 0.25,
+                                         "HIL_FIRMWARE_INFO")
+            except LinkTimeout:
+                if self._link_now() >= link_deadline or time.monotonic() >= deadline:
+                    raise LinkTimeout(
+                        f"the firmware on {self.cfg.target} did not answer the handshake "
+                        f"(HEARTBEAT -> HIL_FIRMWARE_INFO) within {self.cfg.handshake_timeout_s:g} s",
+                        self._silence_hint()) from None
         self.identity = FirmwareIdentity.from_msg(info, self.boot_count or 0)
         want = dialect.dialect_hash()
         if self.identity.dialect_hash != want:

@@ -121,7 +121,7 @@ def session_rows(flat: dict) -> list[tuple[str, object, str]]:
         ("CRC errors fw / rig", f"{f.get('fw_crc_errors')} / {f.get('rig_crc_errors')}", ""),
         ("rejected fw / rig", f"{f.get('fw_rejected')} / {f.get('rig_rejected')}", ""),
         ("seq gaps fw / rig", f"{f.get('fw_seq_gaps')} / {f.get('rig_seq_gaps')}", ""),
-        ("step cycles min/med/p99/max",
+        ("step cycles min/med/p99/max" + (" (ns)" if f.get("cycle_hz") == 1_000_000_000 else ""),
          " / ".join(_fmt(f.get(k)) for k in ("step_cycles_min", "step_cycles_median", "step_cycles_p99",
                                                "step_cycles_max")), ""),
         ("loop cycles median / max", f"{_fmt(f.get('loop_cycles_median'))} / {_fmt(f.get('loop_cycles_max'))}", ""),

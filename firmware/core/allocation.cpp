@@ -1,45 +1,47 @@
-/* Stage 4: X^T X = diag(4, 4, 4 L^2), so the minimum-norm allocation needs no inverse. */
+/* Stage 4: X^T X = diag(4, 4, 4 L^2), so the minimum-norm allocation needs no inverse.
+ * The factor r is folded into the constants (T_i = r tau_i directly); sign and limit tests
+ * run on the float bits. */
 #include "allocation.h"
+#include "mathf.h"
 
-/* rows of J: wheel i -> (J_i0, J_i1, J_i2/L) */
-static const int8_t J_COL1[4] = {-1, 1, 1, -1};
-static const int8_t J_COL2[4] = {-1, 1, -1, 1};
-
-static inline float signed_term(int8_t sign, float v) { return sign > 0 ? v : -v; }
+/** Wheel values from body components with J's +-1 pattern: FL q-l, FR p+l, RL p-l, RR q+l. */
+static inline void wheel_pattern(float b0, float b1, float l, float out[4])
+{
+    const float p = b0 + b1, q = b0 - b1;
+    out[0] = q - l;
+    out[1] = p + l;
+    out[2] = p - l;
+    out[3] = q + l;
+}
 
 uint8_t allocation_wheel_torques(const float tau_bar[3], const float vr[3], float sin_theta,
                                  float cos_theta, const Model &m, float torque[4])
 {
-    const float tb0 = 0.25f * tau_bar[0];
-    const float tb1 = 0.25f * tau_bar[1];
-    const float tb2 = tau_bar[2] * m.inv_4l2;
-    const float bb0 = cos_theta * tb0 + sin_theta * tb1;
-    const float bb1 = -sin_theta * tb0 + cos_theta * tb1;
-    const float ltb2 = m.lever * tb2;
+    const float sn = sin_theta, cs = cos_theta;
+    const float tb0 = m.r_quarter * tau_bar[0];
+    const float tb1 = m.r_quarter * tau_bar[1];
+    wheel_pattern(cs * tb0 + sn * tb1, cs * tb1 - sn * tb0, m.r_over_4l * tau_bar[2], torque);
 
-    /* desired wheel rates times r: J R^T vr (compare with deadband * r, no division) */
-    const float vb0 = cos_theta * vr[0] + sin_theta * vr[1];
-    const float vb1 = -sin_theta * vr[0] + cos_theta * vr[1];
-    const float lvr2 = m.lever * vr[2];
+    /* r times the desired wheel rates, J R^T vr, against deadband * r */
+    float wd_r[4];
+    wheel_pattern(cs * vr[0] + sn * vr[1], cs * vr[1] - sn * vr[0], m.lever * vr[2], wd_r);
+    const uint32_t band = f_bits(m.fric_band_r);
+    const uint32_t lim = f_bits(m.tau_max);
 
     uint8_t status = 0;
     for (uint8_t i = 0; i < 4; ++i) {
-        float tau = bb0 + signed_term(J_COL1[i], bb1) + signed_term(J_COL2[i], ltb2);
-        const float wd_r = vb0 + signed_term(J_COL1[i], vb1) + signed_term(J_COL2[i], lvr2);
-        if (wd_r >= m.fric_band_r && wd_r != 0.0f) tau += m.fric;
-        else if (-wd_r >= m.fric_band_r && wd_r != 0.0f) tau -= m.fric;
-        float t = m.r * tau;
-        if (t > m.tau_max) {
-            t = m.tau_max;
+        const uint32_t w = f_bits(wd_r[i]);
+        const uint32_t w_abs = w & F_ABS;
+        if (w_abs != 0 && w_abs >= band && w_abs <= F_INF) torque[i] += (w & F_SIGN) ? -m.fric_r : m.fric_r;
+        const uint32_t t = f_bits(torque[i]);
+        const uint32_t t_abs = t & F_ABS;
+        if (t_abs > F_INF) { /* NaN: no torque */
+            torque[i] = 0.0f;
             status = ALLOC_SATURATED;
-        } else if (t < -m.tau_max) {
-            t = -m.tau_max;
-            status = ALLOC_SATURATED;
-        } else if (!(t == t)) {
-            t = 0.0f;
+        } else if (t_abs > lim) {
+            torque[i] = (t & F_SIGN) ? -m.tau_max : m.tau_max;
             status = ALLOC_SATURATED;
         }
-        torque[i] = t;
     }
     return status;
 }

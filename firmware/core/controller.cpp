@@ -40,10 +40,12 @@ void controller_tau_bar(const ControlInput &in, const float lam[3], const Model 
     om[2][1] = -spc * aref[0] + cms * aref[1];
     om[2][2] = aref[2];
 
+    /* Omega's first column / last entry repeat a_ref: (G0 + diag(lam0, lam0, lam2)) a_ref */
     const float ks = m.k_s;
-    out.tau_bar[0] = m.m0 * aref[0] + (om[0][0] * lam[0] + om[0][1] * lam[1]) - ks * out.s[0];
-    out.tau_bar[1] = m.m0 * aref[1] + (om[1][0] * lam[0] + om[1][1] * lam[1]) - ks * out.s[1];
-    out.tau_bar[2] = m.j0 * aref[2] + (om[2][1] * lam[1] + om[2][2] * lam[2]) - ks * out.s[2];
+    const float m_lin = m.m0 + lam[0];
+    out.tau_bar[0] = (m_lin * aref[0] + om[0][1] * lam[1]) - ks * out.s[0];
+    out.tau_bar[1] = (m_lin * aref[1] + om[1][1] * lam[1]) - ks * out.s[1];
+    out.tau_bar[2] = ((m.j0 + lam[2]) * aref[2] + om[2][1] * lam[1]) - ks * out.s[2];
 }
 
 void controller_adapt(AdaptState &a, const ControlOutput &out, const Model &m)

@@ -30,22 +30,26 @@ void estimator_update(EstimatorState &st, const SensorSample &in, const Model &m
         fault_sincos(st.theta, sin_theta, cos_theta);
         return;
     }
-    float w[4];
+    /* integer tick sums first (exact), then one conversion each: the pseudo-inverse of J
+     * (rows [1,-1,-L] [1,1,L] [1,1,-L] [1,-1,L]) on w_i = ticks_i * enc_to_rate */
+    uint32_t d[4];
     for (uint8_t i = 0; i < 4; ++i) {
-        const int32_t ticks = (int32_t)((uint32_t)in.enc[i] - (uint32_t)st.enc_prev[i]);
-        w[i] = (float)ticks * m.enc_to_rate;
+        d[i] = (uint32_t)in.enc[i] - (uint32_t)st.enc_prev[i];
         st.enc_prev[i] = in.enc[i];
     }
-
-    /* pseudo-inverse of J: rows [1,-1,-L] [1,1,L] [1,1,-L] [1,-1,L] */
-    const float quarter_r = 0.25f * m.r;
-    const float vb0 = quarter_r * (w[0] + w[1] + w[2] + w[3]);
-    const float vb1 = quarter_r * ((w[1] + w[2]) - (w[0] + w[3]));
+    const int32_t sum0 = (int32_t)(d[0] + d[1] + d[2] + d[3]);
+    const int32_t sum1 = (int32_t)((d[1] + d[2]) - (d[0] + d[3]));
+    const float vb0 = m.vel_per_tick * (float)sum0;
+    const float vb1 = m.vel_per_tick * (float)sum1;
     /* the body yaw rate sum(J_i2 w_i)/(4 L^2) is not needed: theta' comes from the gyro */
 
+    /* sin/cos of theta once; theta_mid = theta - h by a small-angle rotation */
+    fault_sincos(st.theta, sin_theta, cos_theta);
     const float theta_mid = theta_prev + 0.5f * (st.theta - theta_prev);
+    const float h = st.theta - theta_mid;
     float s, c;
-    fault_sincos(theta_mid, &s, &c);
+    if (fabsf(h) <= MH_SMALL_ANGLE) mh_rotate_back(*sin_theta, *cos_theta, h, &s, &c);
+    else fault_sincos(theta_mid, &s, &c);
     const float vx = c * vb0 - s * vb1;
     const float vy = s * vb0 + c * vb1;
     st.vel[0] = vx;
@@ -53,5 +57,4 @@ void estimator_update(EstimatorState &st, const SensorSample &in, const Model &m
     st.vel[2] = (float)in.gyro_z * GYRO_SCALE;
     kahan_add(st.x, vx * m.dt);
     kahan_add(st.y, vy * m.dt);
-    fault_sincos(st.theta, sin_theta, cos_theta);
 }

@@ -6,6 +6,7 @@
 #include <math.h>
 #include <stdint.h>
 #include "board.h"
+#include "trig.h"
 
 #ifndef MH_FAULT_GAIN_SCALE
 #define MH_FAULT_GAIN_SCALE 1.0f
@@ -22,7 +23,7 @@ static inline void fault_slow_step(void)
 #endif
 }
 
-/** sin and cos of one angle: the trig every stage uses (crude under MH_FAULT_CHEAP_TRIG). */
+/** sin and cos of one angle: the trig every stage uses (mh_sincos; crude under MH_FAULT_CHEAP_TRIG). */
 static inline void fault_sincos(float a, float *s, float *c)
 {
 #ifdef MH_FAULT_CHEAP_TRIG
@@ -37,7 +38,6 @@ static inline void fault_sincos(float a, float *s, float *c)
     *s = P * (ys * fabsf(ys) - ys) + ys;
     *c = P * (yc * fabsf(yc) - yc) + yc;
 #else
-    *s = sinf(a);
-    *c = cosf(a);
+    mh_sincos(a, s, c);
 #endif
 }

@@ -1,6 +1,8 @@
 /* Small float32 helpers shared by the stages: angle wrap, finiteness, compensated sum. */
 #pragma once
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
 
 static const float MH_PI = 3.14159265358979f;
 static const float MH_TWO_PI = 6.28318530717959f;
@@ -35,3 +37,15 @@ static inline void kahan_add(KahanSum &k, float v)
     k.comp = (t - k.sum) - y;
     k.sum = t;
 }
+
+/** IEEE-754 bits of a float (comparisons on bits cost ~10 AVR cycles, float compares ~60-100). */
+static inline uint32_t f_bits(float x)
+{
+    uint32_t u;
+    memcpy(&u, &x, sizeof u);
+    return u;
+}
+
+static const uint32_t F_SIGN = 0x80000000UL;
+static const uint32_t F_ABS = 0x7FFFFFFFUL;
+static const uint32_t F_INF = 0x7F800000UL;

@@ -74,6 +74,10 @@ void model_from_params(const Params &p, Model &m)
     m.fric_band_r = v[P_FRIC_DEADBAND] * m.r;
     m.tau_max = v[P_TAU_MAX];
     m.enc_to_rate = 6.28318530717959f / (v[P_ENC_CPR] * m.dt);
+    m.vel_per_tick = 0.25f * m.r * m.enc_to_rate;
+    m.r_quarter = 0.25f * m.r;
+    m.r_over_4l = m.r / (4.0f * m.lever);
+    m.fric_r = m.r * m.fric;
     m.guard_dist = v[P_GUARD_DIST];
     m.guard_gain = v[P_GUARD_GAIN];
     m.range_timeout_us = (uint32_t)(v[P_RANGE_TIMEOUT] * 1.0e6f);

@@ -24,6 +24,10 @@ struct Model {
     float fric_band_r; /* FRIC_DEADBAND * r: compare against J R^T vr without dividing */
     float tau_max;
     float enc_to_rate; /* 2 pi / (ENC_CPR * dt): ticks per step -> rad/s */
+    float vel_per_tick; /* r/4 * enc_to_rate: summed ticks -> body velocity */
+    float r_quarter;   /* r / 4: tau_bar[0:2] -> wheel torque share */
+    float r_over_4l;   /* r / (4 L): tau_bar[2] -> wheel torque share */
+    float fric_r;      /* r * FRIC: friction compensation as wheel torque */
     float guard_dist, guard_gain;
     uint32_t range_timeout_us;
     uint16_t telem_div;

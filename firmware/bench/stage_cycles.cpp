@@ -1,0 +1,98 @@
+/* AVR benchmark: board cycles of each pipeline stage on fixed inputs, printed as text on
+ * UART0 ("stage cycles\n" lines, then "done\n"), then the MCU halts. Built by `make bench-avr`. */
+#include <avr/interrupt.h>
+#include <avr/sleep.h>
+#include <stdio.h>
+#include "board.h"
+#include "fault_inject.h"
+#include "pipeline.h"
+
+static void put_line(const char *name, uint32_t cycles)
+{
+    char buf[48];
+    const int n = snprintf(buf, sizeof buf, "%s %lu\n", name, (unsigned long)cycles);
+    board_uart_write((const uint8_t *)buf, (uint16_t)n);
+}
+
+static volatile float sink;
+
+int main(void)
+{
+    board_init();
+    static Params params;
+    static Model model;
+    static Pipeline pl;
+    params_defaults(params);
+    model_from_params(params, model);
+    pipeline_init(pl, model);
+    const float pose[3] = {1.0f, 5.0f, 0.2f};
+    pipeline_reset(pl, model, pose);
+    StepInput in;
+    in.time_us = 0;
+    for (uint8_t i = 0; i < 3; ++i) {
+        in.ref_pos[i] = pose[i] + 0.1f;
+        in.ref_vel[i] = 0.2f;
+        in.ref_acc[i] = 0.05f;
+    }
+    for (uint8_t i = 0; i < 4; ++i) in.sensors.enc[i] = 0;
+    in.sensors.gyro_z = 300;
+    in.sensors.heading = 2000;
+    float torque[4];
+    pipeline_step(pl, model, in, torque); /* first frame: baseline */
+
+    uint32_t t0, worst = 0;
+    for (uint8_t k = 1; k <= 8; ++k) {
+        for (uint8_t i = 0; i < 4; ++i) in.sensors.enc[i] = 3 * k + i;
+        in.sensors.heading = (int16_t)(2000 + 10 * k);
+        t0 = board_cycles();
+        pipeline_step(pl, model, in, torque);
+        const uint32_t c = board_cycles() - t0;
+        if (c > worst) worst = c;
+    }
+    put_line("pipeline_step", worst);
+
+    float s, c;
+    t0 = board_cycles();
+    estimator_update(pl.est, in.sensors, model, &s, &c);
+    put_line("estimator_update", board_cycles() - t0);
+
+    const float p[3] = {pl.est.x.sum, pl.est.y.sum, pl.est.theta};
+    ControlInput ci = {p, pl.est.vel, in.ref_pos, in.ref_vel, in.ref_acc, s, c};
+    ControlOutput co;
+    float lam[3];
+    adapt_values(pl.adapt, lam);
+    t0 = board_cycles();
+    controller_tau_bar(ci, lam, model, co);
+    put_line("controller_tau_bar", board_cycles() - t0);
+    t0 = board_cycles();
+    controller_adapt(pl.adapt, co, model);
+    put_line("controller_adapt", board_cycles() - t0);
+    t0 = board_cycles();
+    const uint8_t gs = guard_apply(pl.ranges, 0, s, c, model, co.tau_bar);
+    put_line("guard_apply_off", board_cycles() - t0);
+    t0 = board_cycles();
+    allocation_wheel_torques(co.tau_bar, in.ref_vel, s, c, model, torque);
+    put_line("allocation", board_cycles() - t0);
+    t0 = board_cycles();
+    fault_sincos(p[2], &s, &c);
+    put_line("sincos", board_cycles() - t0);
+    volatile float a = 0.3f, b = 0.7f;
+    t0 = board_cycles();
+    sink = a * b;
+    put_line("fmul", board_cycles() - t0);
+    t0 = board_cycles();
+    sink = a + b;
+    put_line("fadd", board_cycles() - t0);
+    t0 = board_cycles();
+    put_line("empty", board_cycles() - t0);
+    sink = torque[0] + (float)gs;
+    board_uart_write((const uint8_t *)"done\n", 5);
+    while (board_uart_tx_free() < 255) {
+    }
+    for (volatile uint16_t i = 0; i < 2000; ++i) {
+    }
+    cli();
+    sleep_cpu();
+    for (;;) {
+    }
+}

@@ -1,0 +1,30 @@
+"""Benchmark: run build/avr/stage_cycles.elf under the simavr bridge and print its per-stage cycles.
+
+Usage: .venv/bin/python firmware/bench/stage_cycles.py [ELF]   (build it with make -C firmware bench-avr)
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+from hil.link import SimavrLink  # noqa: E402
+
+
+def main() -> None:
+    """Advance the emulated MCU until it prints 'done' and echo its lines."""
+    elf = sys.argv[1] if len(sys.argv) > 1 else str(ROOT / "build" / "avr" / "stage_cycles.elf")
+    text = b""
+    with SimavrLink(elf) as link:
+        for _ in range(50):
+            for ch in link.advance_cycles(1_600_000):
+                text += ch.data
+            if b"done" in text:
+                break
+    print(text.decode(errors="replace").strip())
+
+
+if __name__ == "__main__":
+    main()
