@@ -66,9 +66,12 @@ all: avr host
 
 gen: $(MAV_STAMP) $(PARAMS_H)
 
+# the dialect includes pymavlink's minimal.xml: stage both where mavgen resolves the include
+STAGED_XML := $(BUILD)/gen/xml/mecanum_hil.xml
 $(MAV_STAMP): $(DIALECT)
 	@mkdir -p $(GEN)
-	$(PYTHON) -m pymavlink.tools.mavgen --lang=C --wire-protocol=2.0 --output=$(GEN) $(DIALECT) >/dev/null
+	cd $(ROOT) && $(PYTHON) -m hil.dialect --stage $(BUILD)/gen/xml >/dev/null
+	$(PYTHON) -m pymavlink.tools.mavgen --lang=C --wire-protocol=2.0 --output=$(GEN) $(STAGED_XML) >/dev/null
 	@touch $@
 
 $(PARAMS_H): $(PARAMS) $(DIALECT) $(GEN_TOOL)

@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import os
+import re
+import shutil
 import subprocess
 import sys
 import zlib
@@ -27,9 +29,42 @@ class DialectError(RuntimeError):
     """The dialect could not be generated or does not match the firmware's."""
 
 
+def sources(xml_path: Path = XML_PATH) -> list[Path]:
+    """The dialect XML and, in include order, the files it includes.
+
+    An include is taken from beside the XML if a copy is there, else from the
+    definitions that ship with pymavlink (minimal.xml).
+    """
+    import pymavlink.dialects.v20 as v20
+
+    shipped = Path(v20.__file__).resolve().parent
+    out = [xml_path]
+    for name in re.findall(r"<include>\s*([^<\s]+)\s*</include>", xml_path.read_text()):
+        local = xml_path.parent / name
+        path = local if local.exists() else shipped / name
+        if not path.exists():
+            raise DialectError(f"{xml_path.name} includes {name}, which is neither beside it nor in pymavlink",
+                               "install pymavlink (make setup) or put a copy of it next to the XML")
+        out.extend(p for p in sources(path) if p not in out)
+    return out
+
+
 def dialect_hash(xml_path: Path = XML_PATH) -> int:
-    """CRC-32 of the dialect XML's bytes: the firmware reports the same value."""
-    return zlib.crc32(xml_path.read_bytes()) & 0xFFFFFFFF
+    """CRC-32 over the bytes of the dialect XML and its includes: the firmware reports the same value."""
+    crc = 0
+    for path in sources(xml_path):
+        crc = zlib.crc32(path.read_bytes(), crc)
+    return crc & 0xFFFFFFFF
+
+
+def stage(dest: Path, xml_path: Path = XML_PATH) -> Path:
+    """Copy the XML and its includes into ``dest`` (where mavgen resolves includes); returns the staged XML."""
+    dest.mkdir(parents=True, exist_ok=True)
+    for path in sources(xml_path):
+        target = dest / path.name
+        if not target.exists() or target.read_bytes() != path.read_bytes():
+            shutil.copyfile(path, target)
+    return dest / xml_path.name
 
 
 def generated_dir() -> Path:
@@ -42,13 +77,14 @@ def generate(out_dir: Path | None = None, xml_path: Path = XML_PATH) -> Path:
     """Run mavgen (Python3, wire protocol 2.0) if the module is missing or stale."""
     out_dir = out_dir or generated_dir()
     target = out_dir / f"{DIALECT_NAME}.py"
-    if target.exists() and target.stat().st_mtime >= xml_path.stat().st_mtime:
+    if target.exists() and all(target.stat().st_mtime >= p.stat().st_mtime for p in sources(xml_path)):
         return target
     out_dir.mkdir(parents=True, exist_ok=True)
+    staged = stage(out_dir.parent / "xml", xml_path)
     tmp = out_dir / f".{DIALECT_NAME}.{os.getpid()}.py"
     proc = subprocess.run(
         [sys.executable, "-m", "pymavlink.tools.mavgen", "--lang=Python3",
-         "--wire-protocol=2.0", f"--output={tmp}", str(xml_path)],
+         "--wire-protocol=2.0", f"--output={tmp}", str(staged)],
         capture_output=True, text=True)
     if proc.returncode != 0 or not tmp.exists():
         raise DialectError(f"mavgen failed on {xml_path.name}: "
@@ -97,7 +133,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hil.dialect",
                                      description="Generate the Python dialect module and print its identity.")
     parser.add_argument("--generate", action="store_true", help="(re)generate the module if stale")
+    parser.add_argument("--stage", type=Path, metavar="DIR", help="copy the XML and its includes to DIR, print the path")
+    parser.add_argument("--hash", action="store_true", help="print the dialect hash only (0x........)")
     args = parser.parse_args(argv)
+    if args.stage:
+        print(stage(args.stage))
+        return 0
+    if args.hash:
+        print(f"0x{dialect_hash():08x}")
+        return 0
     path = generate() if args.generate else generated_dir() / f"{DIALECT_NAME}.py"
     print(f"{DIALECT_NAME} hash=0x{dialect_hash():08x} module={path}")
     return 0

@@ -40,18 +40,11 @@ def build_firmware(build: Path = BUILD, *targets: str, extra: tuple[str, ...] = 
         raise FirmwareTestError(f"firmware build failed ({' '.join(cmd)}):\n{proc.stdout}\n{proc.stderr}")
 
 
-def load_dialect(out_dir: Path) -> ModuleType:
-    """Generate the Python dialect module with mavgen into out_dir and import it."""
-    target = out_dir / "mecanum_hil_fwtest.py"
-    if not target.exists():
-        subprocess.run([sys.executable, "-m", "pymavlink.tools.mavgen", "--lang=Python3",
-                        "--wire-protocol=2.0", f"--output={target}", str(DIALECT_XML)],
-                       check=True, capture_output=True)
-    spec = importlib.util.spec_from_file_location("mecanum_hil_fwtest", target)
-    module = importlib.util.module_from_spec(spec)
-    assert spec.loader is not None
-    spec.loader.exec_module(module)
-    return module
+def load_dialect(out_dir: Path | None = None) -> ModuleType:
+    """The generated Python dialect module (hil.dialect generates it from the XML, once)."""
+    from hil import dialect
+
+    return dialect.load()
 
 
 @dataclass

@@ -2,6 +2,7 @@
 handshake, control steps, parameters, garbage on the wire and the link-loss failsafe."""
 from __future__ import annotations
 
+from hil import dialect as hil_dialect
 import math
 import random
 import zlib
@@ -38,7 +39,7 @@ def test_heartbeat_is_answered_with_firmware_info(fw):
     fw.mav.heartbeat_send(6, 8, 0, 0, 0)
     info = fw.wait_for("HIL_FIRMWARE_INFO")
     assert info.board == "host"
-    assert info.dialect_hash == zlib.crc32(DIALECT_XML.read_bytes()) & 0xFFFFFFFF
+    assert info.dialect_hash == hil_dialect.dialect_hash()
     assert info.cycle_hz == 1_000_000_000
     assert info.param_count == 24
     assert info.fw_version == 100

@@ -148,3 +148,22 @@ def test_param_set_is_range_checked(core):
     assert core.mh_set_param(b"BETA", float("nan")) == 2
     assert core.mh_set_param(b"TELEM_DIV", 2.5) == 3
     assert core.mh_set_param(b"BETA", 0.3) == 0
+
+
+@pytest.mark.parametrize("variant", ["gain", "cheap_trig"])
+def test_fault_variants_are_caught_by_the_comparison(tmp_path_factory, params, variant):
+    """The same comparison fails on a firmware built with a wrong gain or crude trig."""
+    out = tmp_path_factory.mktemp(variant)
+    build_firmware(out, "host", extra=(f"VARIANT={variant}",))
+    lib = load_core(out / "host" / "libmecanum_core.so")
+    lib.mh_init()
+    rng = np.random.default_rng(4)
+    worst = 0.0
+    for _ in range(200):
+        p, v, pr, vr, ar = _random_state(rng)
+        torque, tb = F4(), F3()
+        lib.mh_control(F3(*p), F3(*v), F3(*pr), F3(*vr), F3(*ar), torque, tb)
+        ref = controller.tau_bar(tuple(p), tuple(v), tuple(pr), tuple(vr), tuple(ar), params.lam0, params)
+        alloc = allocation.wheel_torques(ref.tau_bar, p[2], tuple(vr), params)
+        worst = max(worst, max(abs(a - b) for a, b in zip(torque, alloc.torque)))
+    assert worst > 1e-4 * params.TAU_MAX, f"variant {variant} went unnoticed (worst {worst:.3g})"

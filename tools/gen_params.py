@@ -45,8 +45,11 @@ class ParamSpec:
 
 
 def dialect_hash(xml_path: Path) -> int:
-    """CRC-32 (zlib) of the dialect XML bytes: the same number the Python side computes."""
-    return zlib.crc32(xml_path.read_bytes()) & 0xFFFFFFFF
+    """CRC-32 of the dialect and its includes, computed by the rig's own function (one definition)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+    from hil.dialect import dialect_hash as rig_dialect_hash
+
+    return rig_dialect_hash(xml_path)
 
 
 def load_params(toml_path: Path) -> tuple[list[ParamSpec], dict]:

@@ -3,10 +3,14 @@
   mecanum-hil MAVLink dialect: the one source of truth for the link between the
   rig and the controller firmware. The build generates the Python module and the
   C headers from this file with pymavlink's mavgen, wire protocol 2.0.
-  Self-contained on purpose: the board must not carry common.xml's CRC table.
+  It includes only MAVLink's minimal.xml (HEARTBEAT, PROTOCOL_VERSION and the
+  standard MAV_TYPE / MAV_AUTOPILOT / MAV_STATE enums, so stock clients such as
+  mavutil work), never common.xml: the board must not carry its CRC table.
+  The build stages minimal.xml from the installed pymavlink next to this file.
   Wheel order everywhere: 0 front-left, 1 front-right, 2 rear-left, 3 rear-right.
 -->
 <mavlink>
+  <include>minimal.xml</include>
   <version>3</version>
   <dialect>0</dialect>
   <enums>
@@ -25,15 +29,6 @@
     </enum>
   </enums>
   <messages>
-    <message id="0" name="HEARTBEAT">
-      <description>Standard MAVLink heartbeat (fields as in minimal.xml). The firmware sends one each second of board time; the rig sends one to start the handshake.</description>
-      <field type="uint8_t" name="type">Vehicle or component type (MAV_TYPE).</field>
-      <field type="uint8_t" name="autopilot">Autopilot type (MAV_AUTOPILOT).</field>
-      <field type="uint8_t" name="base_mode">System mode bitmap.</field>
-      <field type="uint32_t" name="custom_mode">Firmware: boot counter since power-on (changes when the MCU resets).</field>
-      <field type="uint8_t" name="system_status">System status flag (MAV_STATE).</field>
-      <field type="uint8_t_mavlink_version" name="mavlink_version">MAVLink version, not writable by user.</field>
-    </message>
     <message id="21" name="PARAM_REQUEST_LIST">
       <description>Standard: request all parameters.</description>
       <field type="uint8_t" name="target_system">System ID</field>

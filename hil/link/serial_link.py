@@ -39,24 +39,28 @@ class SerialLink(Link):
             raise PortError(f"write to {self.url} failed: {exc}", "check the cable / the other end") from exc
 
     def poll(self, timeout_s: float) -> list[RxChunk]:
-        """Bytes waiting on the port; blocks up to timeout_s (wall clock) for the first one."""
+        """Bytes waiting on the port; blocks up to timeout_s (wall clock) for the first one.
+
+        The port's own timeout stays fixed at POLL_SLICE_S: changing it reconfigures the
+        port, which for rfc2217:// is a network round trip per call.
+        """
         self._check_open()
         port = self._port
+        deadline = time.monotonic() + max(0.0, float(timeout_s))
         try:
-            waiting = port.in_waiting
-            if not waiting:
-                timeout = max(0.0, float(timeout_s))
-                if port.timeout != timeout:  # pyserial reconfigures the tty on every change
-                    port.timeout = timeout
-                first = port.read(1)
-                if not first:
+            while True:
+                waiting = port.in_waiting
+                if waiting:
+                    host_ns = time.monotonic_ns()
+                    data = port.read(waiting)
+                    break
+                if time.monotonic() >= deadline:
                     return []
-                host_ns = time.monotonic_ns()
-                rest = port.read(port.in_waiting) if port.in_waiting else b""
-                data = first + rest
-            else:
-                host_ns = time.monotonic_ns()
-                data = port.read(waiting)
+                first = port.read(1)              # returns as soon as a byte arrives
+                if first:
+                    host_ns = time.monotonic_ns()
+                    data = first + (port.read(port.in_waiting) if port.in_waiting else b"")
+                    break
         except serial.SerialException as exc:
             raise PortError(f"read from {self.url} failed: {exc}", "the device went away: reconnect it") from exc
         return [RxChunk(data, host_ns, host_ns, None)]
@@ -83,6 +87,9 @@ class SerialLink(Link):
         super().close()
 
 
+POLL_SLICE_S = 0.002   # longest single blocking read inside poll()
+
+
 def _open_port(url: str, baud: int, exclusive: bool):
     """Opens a pyserial port, turning OS errors into PortError messages that say what to do."""
     is_device = "://" not in url
@@ -90,12 +97,14 @@ def _open_port(url: str, baud: int, exclusive: bool):
         raise PortError(f"serial port {url} does not exist",
                         "plug the board in, or see 'hil ports' for the ports there are")
     try:
-        port = serial.serial_for_url(url, do_not_open=True, baudrate=baud, timeout=0, write_timeout=5)
+        # pyserial's rfc2217 backend refuses write_timeout; everything else gets one (no hang on a stuck port)
+        extra = {} if url.startswith("rfc2217://") else {"write_timeout": 5}
+        port = serial.serial_for_url(url, do_not_open=True, baudrate=baud, timeout=POLL_SLICE_S, **extra)
         if is_device:
             port.exclusive = exclusive
         port.open()
         return port
-    except serial.SerialException as exc:
+    except (serial.SerialException, OSError) as exc:
         code = getattr(exc, "errno", None)
         text = str(exc)
         if code in (errno.EACCES, errno.EPERM) or "ermission denied" in text:

@@ -21,6 +21,7 @@
 #define BRIDGE_VERSION 1
 #define EXIT_USAGE 2    /* bad arguments or firmware file: one line on stderr */
 #define EXIT_PROTOCOL 3 /* malformed request on stdin */
+#define MAX_COUNTED 32  /* --count-calls: most function entry addresses */
 
 enum mcu_report { MCU_RUNNING = 0, MCU_SLEEPING = 1, MCU_CRASHED = 2, MCU_DONE = 3 };
 
@@ -29,6 +30,25 @@ typedef struct {
   uint8_t *data;
   size_t len, cap, head; /* head: first unconsumed byte (RX queue only) */
 } bytebuf_t;
+
+/* One function whose calls --count-calls counts: its entry address (bytes) and totals. */
+typedef struct {
+  uint32_t addr;
+  uint64_t calls;  /* top-level entries (not while another counted function runs) */
+  uint64_t cycles; /* cycles from entry to return, summed (interrupts inside included) */
+} counted_fn_t;
+
+/* The call profiler: after each instruction (avr_run executes one), did the PC enter a counted
+ * function? A call is counted only when no counted function is running, so a routine's own
+ * use of another counted routine is part of its cost, not a second call. */
+typedef struct {
+  int n;
+  counted_fn_t fn[MAX_COUNTED];
+  uint32_t lo, hi;      /* smallest and largest address: a cheap first test */
+  int active;           /* index of the counted function running, -1 if none */
+  uint16_t entry_sp;    /* SP right after entry: the function has returned once SP is above it */
+  uint64_t entry_cycle;
+} call_counter_t;
 
 /* Everything the bridge holds: the simulated MCU and the two byte streams. */
 typedef struct {
@@ -42,6 +62,7 @@ typedef struct {
   uint64_t last_tx_cycle;
   uint32_t idle_stop;   /* of the run in progress: 0, or cycles of TX silence that end it */
   bytebuf_t reply;
+  call_counter_t calls; /* --count-calls; calls.n == 0: off, the run loop does no extra work */
 } bridge_t;
 
 static void die_usage(const char *msg, const char *arg) {
@@ -168,6 +189,28 @@ static uint8_t mcu_report(const avr_t *avr) {
   }
 }
 
+static uint16_t stack_pointer(const avr_t *avr) { return (uint16_t)(avr->data[R_SPL] | avr->data[R_SPH] << 8); }
+
+/* Called after each instruction with the PC before it: counts entries into counted functions. */
+static void count_calls_step(call_counter_t *cc, const avr_t *avr, uint32_t prev_pc) {
+  if (cc->active >= 0) {
+    if (stack_pointer(avr) <= cc->entry_sp) return; /* still inside (or in an interrupt on top of it) */
+    cc->fn[cc->active].cycles += avr->cycle - cc->entry_cycle;
+    cc->active = -1;
+  }
+  uint32_t pc = avr->pc;
+  if (pc < cc->lo || pc > cc->hi || pc == prev_pc) return;
+  if (pc > prev_pc && pc - prev_pc <= 4) return; /* fell through from the previous routine (__subsf3 -> __addsf3) */
+  for (int i = 0; i < cc->n; i++) {
+    if (cc->fn[i].addr != pc) continue;
+    cc->fn[i].calls++;
+    cc->active = i;
+    cc->entry_sp = stack_pointer(avr);
+    cc->entry_cycle = avr->cycle;
+    return;
+  }
+}
+
 static int mcu_stopped(const avr_t *avr) { return avr->state == cpu_Crashed || avr->state == cpu_Done; }
 
 /* Runs to `target` (or until the MCU stops, or until the line has been idle for idle_stop
@@ -179,7 +222,9 @@ static void run_to(bridge_t *br, uint64_t target, uint32_t idle_stop) {
   avr_cycle_timer_register(avr, target - avr->cycle, on_target_cycle, br);
   while (avr->cycle < target) {
     if (br->rx_queue.len && !br->xoff) feed_rx(br);
-    int state = avr_run(avr);
+    uint32_t prev_pc = avr->pc;
+    int state = avr_run(avr); /* one instruction (and any interrupt it lets in) per call */
+    if (br->calls.n) count_calls_step(&br->calls, avr, prev_pc);
     if (state == cpu_Done || state == cpu_Crashed) break;
     if (idle_stop && br->tx_bytes.len && avr->cycle - br->last_tx_cycle >= idle_stop) break;
   }
@@ -202,6 +247,47 @@ static void reply_run(bridge_t *br) {
   for (size_t i = 0; i < n; i++) put_le(r, br->tx_cycles[i], 8);
   br->tx_bytes.len = 0;
   flush_reply(br);
+}
+
+/* Reply `c`: u16 n, then per counted function u32 address, u64 calls, u64 cycles (since power-on). */
+static void reply_counts(bridge_t *br) {
+  bytebuf_t *r = &br->reply;
+  put_u8(r, 'c');
+  put_le(r, (uint64_t)br->calls.n, 2);
+  for (int i = 0; i < br->calls.n; i++) {
+    put_le(r, br->calls.fn[i].addr, 4);
+    put_le(r, br->calls.fn[i].calls, 8);
+    put_le(r, br->calls.fn[i].cycles, 8);
+  }
+  flush_reply(br);
+}
+
+/* --count-calls ADDR[,ADDR...]: flash byte addresses (as avr-nm prints them), hex with 0x or decimal. */
+static void parse_count_calls(call_counter_t *cc, const char *list) {
+  const char *s = list;
+  cc->active = -1;
+  while (*s) {
+    char *end;
+    errno = 0;
+    unsigned long v = strtoul(s, &end, 0);
+    if (errno || end == s || (*end && *end != ',') || v > 0x3ffffUL) {
+      fprintf(stderr, "simavr_bridge: bad --count-calls '%s' (expected flash byte addresses, e.g. 0x6256,0x67c8)\n",
+              list);
+      exit(EXIT_USAGE);
+    }
+    if (cc->n == MAX_COUNTED) {
+      fprintf(stderr, "simavr_bridge: --count-calls takes at most %d addresses\n", MAX_COUNTED);
+      exit(EXIT_USAGE);
+    }
+    cc->fn[cc->n++].addr = (uint32_t)v;
+    s = *end ? end + 1 : end;
+  }
+  if (!cc->n) die_usage("--count-calls needs at least one address", NULL);
+  cc->lo = cc->hi = cc->fn[0].addr;
+  for (int i = 1; i < cc->n; i++) {
+    if (cc->fn[i].addr < cc->lo) cc->lo = cc->fn[i].addr;
+    if (cc->fn[i].addr > cc->hi) cc->hi = cc->fn[i].addr;
+  }
 }
 
 static void check_elf_header(const char *path) {
@@ -237,15 +323,17 @@ static unsigned long parse_number(const char *s, const char *what) {
   return v;
 }
 
-static const char usage[] = "usage: simavr_bridge [--mcu atmega2560] [--freq 16000000] [--baud 500000] FILE.elf";
+static const char usage[] =
+    "usage: simavr_bridge [--mcu atmega2560] [--freq 16000000] [--baud 500000] [--count-calls ADDR[,ADDR...]] FILE.elf";
 
 int main(int argc, char **argv) {
-  const char *mcu = "atmega2560", *path = NULL;
+  const char *mcu = "atmega2560", *path = NULL, *count_calls = NULL;
   unsigned long freq = 16000000, baud = 500000;
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "--mcu") && i + 1 < argc) mcu = argv[++i];
     else if (!strcmp(argv[i], "--freq") && i + 1 < argc) freq = parse_number(argv[++i], "--freq");
     else if (!strcmp(argv[i], "--baud") && i + 1 < argc) baud = parse_number(argv[++i], "--baud");
+    else if (!strcmp(argv[i], "--count-calls") && i + 1 < argc) count_calls = argv[++i];
     else if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
       puts(usage);
       return 0;
@@ -284,6 +372,8 @@ int main(int argc, char **argv) {
 
   static bridge_t br;
   br.avr = avr;
+  br.calls.active = -1;
+  if (count_calls) parse_count_calls(&br.calls, count_calls);
   uint32_t flags = 0;
   avr_ioctl(avr, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
   flags &= ~(uint32_t)(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
@@ -329,6 +419,7 @@ int main(int argc, char **argv) {
         avr_reset(avr);
         br.rx_queue.head = br.rx_queue.len = 0;
         br.xoff = 0;
+        br.calls.active = -1;
         put_u8(r, 'x');
         put_le(r, avr->cycle, 8);
         flush_reply(&br);
@@ -350,6 +441,9 @@ int main(int argc, char **argv) {
         read_exact(avr->data + addr, n, op);
         break;
       }
+      case 'C': /* call counts of --count-calls (n = 0 without it) */
+        reply_counts(&br);
+        break;
       default: die_protocol("unknown request", op);
     }
   }

@@ -1,0 +1,43 @@
+"""``hil check``: numerics, timing, resources and tracking of a recording or a fresh build, with exit codes for CI."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", type=Path, help="a recording (hil run --record, hil replay --out, a golden file)")
+    p.add_argument("--firmware", type=Path, default=None,
+                   help="replay the recording into this AVR ELF under simavr first, then check the new outputs")
+    p.add_argument("--baseline", type=Path, default=None, help="a recording to compare against (recordings/golden/)")
+    p.add_argument("--tolerances", type=Path, default=None, help="tolerances file (default hil/tolerances.toml)")
+    p.add_argument("--keep-replay", type=Path, default=None, help="with --firmware: keep the replay's MCAP here")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--junit", type=Path, default=None, help="write JUnit XML (one testcase per check) to this file")
+
+
+def run(args) -> int:
+    from .check import CheckConfig, CheckError, format_report, junit_xml, run_check
+
+    try:
+        rep = run_check(CheckConfig(file=args.file, firmware=args.firmware, baseline=args.baseline,
+                                    tolerances=args.tolerances, keep_replay=args.keep_replay))
+    except CheckError as exc:
+        if args.junit:
+            args.junit.write_text(junit_xml(None, f"could not check: {exc}", str(args.file)))
+        if args.json:
+            json.dump({"exit_code": 2, "error": str(exc), "file": str(args.file)}, sys.stdout, indent=2)
+            sys.stdout.write("\n")
+        print(f"hil: could not check: {exc}", file=sys.stderr)
+        return 2
+    if args.junit:
+        args.junit.write_text(junit_xml(rep))
+    if args.json:
+        json.dump(rep.to_json(), sys.stdout, indent=2, default=str)
+        sys.stdout.write("\n")
+    else:
+        print(format_report(rep))
+    return rep.exit_code

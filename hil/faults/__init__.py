@@ -1,0 +1,13 @@
+"""Fault injection for the rig: a seeded plan of link, sensor and reset faults (``hil run --fault``).
+
+``FaultPlan.parse(specs, seed)`` reads the mini-language (see ``hil/FAULTS.md`` or
+``hil run --fault help``); the session wraps its link and its sensor frames with it.
+"""
+
+from .link import FaultLink
+from .lossy import LossTolerantSession, await_actuator_lossy
+from .plan import FaultPlan
+from .spec import KINDS, FaultSpec, FaultSpecError, help_text, parse_one, parse_specs
+
+__all__ = ["FaultPlan", "FaultLink", "FaultSpec", "FaultSpecError", "KINDS", "help_text", "parse_one",
+           "parse_specs", "LossTolerantSession", "await_actuator_lossy"]

@@ -1,0 +1,371 @@
+"""Replay a recording's rig->firmware bytes into a back-end and record what comes back.
+
+The ``/link/tx`` raw records are the input, byte-exact and in recorded order.
+Under simavr each record is injected at its recorded link_ns (emulated ns since
+power-on), so a deterministic firmware sees exactly the same byte timing; the
+host build gets them in order, waiting for the reply to each request; the
+float64 reference decodes them and runs ``plant.reference.Pipeline``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import dialect
+from .errors import HilError, LinkTimeout
+from .protocol import FrameDecoder
+
+TARGETS = ("sim", "host", "reference")
+TX_TOPIC = "/link/tx"
+RX_TOPIC = "/link/rx"
+REPLAY_METADATA_NAME = "hil.replay"
+STATUS_LINK_LOSS = 2
+# a request and the reply the host build is waited for (predicate on the reply)
+_REPLY_OF = {
+    "HEARTBEAT": lambda req, m: m.get_type() == "HIL_FIRMWARE_INFO",
+    "PARAM_SET": lambda req, m: m.get_type() == "PARAM_VALUE",
+    "HIL_RESET": lambda req, m: m.get_type() == "HIL_TELEMETRY",
+    "HIL_SENSOR_FRAME": lambda req, m: (m.get_type() == "HIL_ACTUATOR" and m.frame_seq == req.get_seq()
+                                        and not m.status & STATUS_LINK_LOSS),
+}
+
+
+class ReplayError(HilError):
+    """A recording cannot be replayed (no rig->firmware bytes, unknown target, missing build)."""
+
+
+@dataclass
+class ReplayConfig:
+    """What to replay into what: source file, back-end, build, output file."""
+
+    source: Path
+    target: str = "sim"                   # sim | host | reference
+    out: Path | None = None               # None: nothing recorded (the result still counts)
+    elf: Path | None = None               # sim: AVR ELF (default build/avr/mecanum_hil.elf)
+    host_binary: Path | None = None       # host: the host build
+    baud: int | None = None               # None: the recording's
+    tail_ns: int = 1_000_000              # sim: run this long past the source's last byte
+    timeout_s: float = 5.0                # host: longest wait for one reply
+
+    def validate(self) -> None:
+        """Reject unknown targets and missing builds with a message that says what to do."""
+        if self.target not in TARGETS:
+            raise ReplayError(f"unknown replay target '{self.target}'", "choose sim, host or reference")
+        if self.target == "sim" and self.elf is not None and not Path(self.elf).exists():
+            raise ReplayError(f"firmware ELF {self.elf} not found", "build it with 'make build' or give --firmware")
+        if self.target == "host" and self.host_binary is not None and not Path(self.host_binary).exists():
+            raise ReplayError(f"host build {self.host_binary} not found", "build it with 'make build'")
+
+
+@dataclass
+class ReplayResult:
+    """What a replay fed and got back."""
+
+    source: str
+    target: str
+    out: str | None
+    tx_records: int = 0
+    tx_bytes: int = 0
+    rx_bytes: int = 0
+    frames_sent: int = 0
+    actuators: int = 0
+    telemetry: int = 0
+    reference_steps: int = 0
+    source_truncated: bool = False
+    firmware_file: str = ""
+    firmware_sha256: str = ""
+    wall_s: float = 0.0
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class TxRecord:
+    """One recorded rig->firmware write: its bytes and the link time it was written at."""
+
+    link_ns: int
+    host_ns: int
+    data: bytes
+
+
+def read_tx_records(recording) -> list[TxRecord]:
+    """The /link/tx raw records of an open recording, in recorded (file) order."""
+    if TX_TOPIC not in recording.channels:
+        raise ReplayError(f"{recording.path} has no {TX_TOPIC} channel (the rig->firmware bytes)",
+                          "record the session with this rig (hil run --record FILE)")
+    out = [TxRecord(raw.link_ns, raw.host_ns, raw.data)
+           for _, _, _, raw in recording.iter_messages([TX_TOPIC])]
+    if not out:
+        raise ReplayError(f"{recording.path}: {TX_TOPIC} holds no bytes", "record a session that ran")
+    return out
+
+
+def last_rx_ns(recording) -> int | None:
+    """Link time of the last byte the firmware sent in the recording (None if it sent none)."""
+    s = recording.summary().get(RX_TOPIC)
+    if s is None or not s.count:
+        return None
+    last = None
+    for _, _, _, raw in recording.iter_messages([RX_TOPIC]):
+        last = raw
+    if last.cycles:
+        freq = 16_000_000
+        return last.cycles[-1] * 1_000_000_000 // freq
+    return last.link_ns
+
+
+def frame_dict(msg) -> dict:
+    """A decoded HIL_SENSOR_FRAME as the reference Pipeline's frame dict."""
+    return {"time_us": int(msg.time_us), "ref_pos": list(msg.ref_pos), "ref_vel": list(msg.ref_vel),
+            "ref_acc": list(msg.ref_acc), "enc": list(msg.enc), "acc": list(msg.acc),
+            "gyro_z": int(msg.gyro_z), "heading": int(msg.heading)}
+
+
+def _param_name(msg) -> str:
+    pid = msg.param_id.decode() if isinstance(msg.param_id, bytes) else msg.param_id
+    return pid.rstrip("\x00")
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest() if Path(path).exists() else ""
+
+
+class _Output:
+    """The replay's recording (or nothing): raw bytes, decoded messages, reference steps, events."""
+
+    def __init__(self, path: Path | None, metadata: dict[str, str]):
+        self.rec = None
+        if path is not None:
+            from .record import Recorder
+            from .record.writer import session_metadata
+
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+            self.rec = Recorder(Path(path), metadata=None, flush_interval_s=1.0)
+            self.rec._guard(self.rec._writer.add_metadata, REPLAY_METADATA_NAME, session_metadata(**metadata))
+        self.decoder_rx = FrameDecoder()
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        if self.rec is not None:
+            from .record.writer import session_metadata
+
+            self.rec._guard(self.rec._writer.add_metadata, name, session_metadata(**data))
+
+    def tx(self, data: bytes, host_ns: int, link_ns: int, msgs) -> None:
+        if self.rec is not None:
+            self.rec.raw("tx", data, host_ns, link_ns)
+            for m in msgs:
+                self.rec.mavlink("tx", m, max(0, link_ns))
+
+    def rx(self, chunk, log_ns: int | None = None) -> list:
+        msgs = self.decoder_rx.feed(chunk.data)
+        if self.rec is not None:
+            self.rec.raw("rx", chunk.data, chunk.host_ns, chunk.link_ns, chunk.cycles)
+            for m in msgs:
+                self.rec.mavlink("rx", m, max(0, chunk.link_ns if log_ns is None else log_ns))
+        return msgs
+
+    def step(self, payload: dict, log_ns: int) -> None:
+        if self.rec is not None:
+            self.rec.json("/reference/step", payload, max(0, log_ns))
+
+    def event(self, text: str, log_ns: int, level: int = 2) -> None:
+        if self.rec is not None:
+            self.rec.event(level, text, max(0, log_ns), name="hil.replay")
+
+    def close(self) -> None:
+        if self.rec is not None:
+            self.rec.close()
+
+
+def _source_metadata(recording, cfg: ReplayConfig, firmware: str) -> dict[str, str]:
+    session = recording.metadata.get("hil.session", {})
+    return {"source_file": str(Path(cfg.source).resolve()), "source_sha256": _sha256(cfg.source),
+            "source_truncated": str(recording.truncated), "target": cfg.target,
+            "firmware_file": firmware, "firmware_sha256": _sha256(Path(firmware)) if firmware else "",
+            "dialect_hash": f"0x{dialect.dialect_hash():08x}",
+            "source_session": session, "rate_hz": session.get("rate_hz", "100.0"),
+            "baud": str(cfg.baud or session.get("baud", "500000")),
+            "rig_version": __import__("hil").__version__}
+
+
+def replay(cfg: ReplayConfig, recording=None) -> ReplayResult:
+    """Replay ``cfg.source`` into ``cfg.target``; records into ``cfg.out`` if given."""
+    from .record import open_recording
+
+    cfg.validate()
+    rec = recording if recording is not None else open_recording(cfg.source)
+    records = read_tx_records(rec)
+    wall0 = time.monotonic()
+    result = ReplayResult(source=str(cfg.source), target=cfg.target, out=str(cfg.out) if cfg.out else None,
+                          source_truncated=rec.truncated)
+    if rec.truncated:
+        result.notes.append(f"source is truncated ({rec.damage}); replaying its {len(records)} complete tx records")
+    if cfg.target == "sim":
+        from .session import DEFAULT_ELF
+
+        firmware = str(Path(cfg.elf or DEFAULT_ELF))
+    elif cfg.target == "host":
+        from .session import DEFAULT_HOST
+
+        firmware = str(Path(cfg.host_binary or DEFAULT_HOST))
+    else:
+        firmware = ""
+    result.firmware_file = firmware
+    result.firmware_sha256 = _sha256(Path(firmware)) if firmware else ""
+    out = _Output(cfg.out, _source_metadata(rec, cfg, firmware))
+    try:
+        if cfg.target == "reference":
+            _replay_reference(records, out, result)
+        elif cfg.target == "sim":
+            _replay_sim(rec, records, cfg, Path(firmware), out, result)
+        else:
+            _replay_host(records, cfg, Path(firmware), out, result)
+    finally:
+        out.close()
+    result.wall_s = time.monotonic() - wall0
+    return result
+
+
+def _count_rx(msgs, result: ReplayResult) -> None:
+    for m in msgs:
+        kind = m.get_type()
+        if kind == "HIL_ACTUATOR" and not m.status & STATUS_LINK_LOSS:
+            result.actuators += 1
+        elif kind == "HIL_TELEMETRY":
+            result.telemetry += 1
+
+
+def _count_tx(data: bytes, decoder: FrameDecoder, result: ReplayResult) -> list:
+    msgs = decoder.feed(data)
+    result.tx_records += 1
+    result.tx_bytes += len(data)
+    result.frames_sent += sum(1 for m in msgs if m.get_type() == "HIL_SENSOR_FRAME")
+    return msgs
+
+
+def _session_baud(rec, cfg: ReplayConfig) -> int:
+    if cfg.baud:
+        return int(cfg.baud)
+    try:
+        return int(rec.metadata.get("hil.session", {}).get("baud", "500000"))
+    except ValueError:
+        return 500000
+
+
+def _replay_sim(rec, records: list[TxRecord], cfg: ReplayConfig, elf: Path, out: _Output,
+                result: ReplayResult) -> None:
+    from .link import SimavrLink
+
+    link = SimavrLink(elf, baud=_session_baud(rec, cfg))
+    tx_decoder = FrameDecoder()
+    try:
+        for r in records:
+            if link.now_ns() < r.link_ns:
+                for ch in link.advance_to(r.link_ns):
+                    result.rx_bytes += len(ch.data)
+                    _count_rx(out.rx(ch), result)
+            link_ns = link.now_ns()
+            link.write(r.data)
+            out.tx(r.data, time.monotonic_ns(), link_ns, _count_tx(r.data, tx_decoder, result))
+        end = max(records[-1].link_ns, last_rx_ns(rec) or 0) + cfg.tail_ns
+        for ch in link.advance_to(end):
+            result.rx_bytes += len(ch.data)
+            _count_rx(out.rx(ch), result)
+    finally:
+        link.close()
+
+
+def _replay_host(records: list[TxRecord], cfg: ReplayConfig, binary: Path, out: _Output,
+                 result: ReplayResult) -> None:
+    from .link import HostProcessLink
+
+    link = HostProcessLink(binary, clock="frame", baud=cfg.baud or 500000)
+    tx_decoder = FrameDecoder()
+    try:
+        for r in records:
+            link.write(r.data)
+            msgs = _count_tx(r.data, tx_decoder, result)
+            out.tx(r.data, time.monotonic_ns(), r.link_ns, msgs)
+            for req in msgs:
+                want = _REPLY_OF.get(req.get_type())
+                if want is not None:
+                    _await_host_reply(link, lambda m: want(req, m), req.get_type(), r.link_ns, cfg, out, result)
+        # a short drain for trailing telemetry
+        for ch in link.poll(0.05):
+            result.rx_bytes += len(ch.data)
+            _count_rx(out.rx(ch, records[-1].link_ns), result)
+    finally:
+        link.close()
+
+
+def _await_host_reply(link, predicate, what: str, log_ns: int, cfg: ReplayConfig, out: _Output,
+                      result: ReplayResult) -> None:
+    deadline = time.monotonic() + cfg.timeout_s
+    while True:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            raise LinkTimeout(f"the host build did not answer a replayed {what} within {cfg.timeout_s:g} s",
+                              "rebuild it from this checkout ('make build') and retry")
+        hit = False
+        for ch in link.poll(min(left, 0.05)):
+            result.rx_bytes += len(ch.data)
+            msgs = out.rx(ch, log_ns)
+            _count_rx(msgs, result)
+            hit = hit or any(predicate(m) for m in msgs)
+        if hit:
+            return
+
+
+def reference_params(changes: dict[str, float]):
+    """ControllerParams from params.toml with the recorded PARAM_SETs applied."""
+    from plant.reference import ControllerParams
+
+    return ControllerParams.from_toml(**changes)
+
+
+def iter_reference(records: list[TxRecord], notes: list[str] | None = None):
+    """Run the float64 reference on recorded rig->firmware bytes: yields (record, messages, step or None)."""
+    from plant.reference import Pipeline
+
+    changes: dict[str, float] = {}
+    pipe = Pipeline(reference_params(changes))
+    dec = FrameDecoder()
+    for r in records:
+        msgs = dec.feed(r.data)
+        steps = []
+        for m in msgs:
+            kind = m.get_type()
+            if kind == "PARAM_SET":
+                name = _param_name(m)
+                changes[name] = float(m.param_value)
+                try:
+                    pipe.set_params(reference_params(changes))
+                except Exception as exc:  # the board rejects such a value too: keep the old one
+                    del changes[name]
+                    if notes is not None:
+                        notes.append(f"reference rejected {name}={m.param_value:g}: {exc}")
+            elif kind == "HIL_RESET":
+                pipe.reset(list(m.pose))
+            elif kind == "HIL_RANGES":
+                pipe.set_ranges(int(m.time_us), list(m.range_mm))
+            elif kind == "HIL_SENSOR_FRAME":
+                steps.append(pipe.step(frame_dict(m)).to_json())
+        yield r, msgs, steps
+
+
+def _replay_reference(records: list[TxRecord], out: _Output, result: ReplayResult) -> None:
+    for r, msgs, steps in iter_reference(records, result.notes):
+        result.tx_records += 1
+        result.tx_bytes += len(r.data)
+        result.frames_sent += len(steps)
+        out.tx(r.data, r.host_ns, r.link_ns, msgs)
+        for step in steps:
+            out.step(step, r.link_ns)
+            result.reference_steps += 1
+
+
+def reference_outputs(records: list[TxRecord]) -> list[dict]:
+    """The float64 reference's step outputs (JSON dicts) on the recorded rig->firmware bytes."""
+    return [step for _, _, steps in iter_reference(records) for step in steps]
