@@ -401,6 +401,8 @@ class Session:
                 frame = self.faults.sensor_frame(frame, world.time_s, log=self._log)
             seq = self.encoder.next_seq
             self._send(self.encoder.sensor_frame(frame), t_k)
+            if realtime:
+                t_k = self._link_now()        # when it really left: jitter and latency are measured from here
             ref_out = pipe.step(frame) if pipe is not None else None
             reply_ns, reply = self._await_actuator(seq, t_k, dt_ns, realtime)
             miss = reply_ns is None or reply_ns > t_k + dt_ns

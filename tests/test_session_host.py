@@ -121,3 +121,13 @@ def test_rfc2217_session_against_host_build(rfc2217_url, tmp_path):
     assert res.timing["steps"] == 200
     assert res.link["crc_errors"] == 0
     assert res.reference["ref_torque_max_abs_err"] < 1e-4
+
+
+def test_realtime_session_is_paced_by_the_wall_clock(tmp_path, host_binary):
+    res = Session(SessionConfig(target="host", duration_s=1.0, seed=2, realtime=True,
+                                record=tmp_path / "rt.mcap")).run()
+    assert res.ok and res.timing["steps"] == 100
+    assert res.wall_s >= 0.95                     # 1 s of plant time takes 1 s of wall time
+    for key in ("deadline_misses", "latency_ms_median", "latency_ms_p99", "period_jitter_ms"):
+        assert res.timing[key] is not None and res.timing[key] >= 0
+    assert res.reference["ref_torque_max_abs_err"] < 1e-4

@@ -5,3 +5,10 @@
 them, ``compare`` sets them beside a previous ``--json`` output.
 """
 
+from hil.bench.errors import BenchError
+from hil.bench.figures import Figure, compare, load_baseline
+from hil.bench.report import format_report
+from hil.bench.runner import BenchConfig, BenchResult, run_bench
+
+__all__ = ["BenchConfig", "BenchError", "BenchResult", "Figure", "compare", "format_report", "load_baseline",
+           "run_bench"]

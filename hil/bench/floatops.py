@@ -24,7 +24,8 @@ class FloatOp:
 
 
 # toolchain.md: add 129, mul 140, div 484, sqrtf 487, sinf ~1800-2100, cosf ~1800, atan2f ~2900,
-# float->int32->float 287 (split evenly between the two conversions). The floor takes the low end.
+# float->int32->float 287 (a round trip: no figure for one conversion, so those are costed as
+# measured, like every routine the table does not list). The floor takes the low end of ranges.
 FLOAT_OPS: tuple[FloatOp, ...] = (
     FloatOp("add", ("__addsf3",), 129),
     FloatOp("sub", ("__subsf3",), 129),
@@ -36,8 +37,8 @@ FLOAT_OPS: tuple[FloatOp, ...] = (
     FloatOp("atan2", ("atan2", "atan2f"), 2900),
     FloatOp("atan", ("atan", "atanf"), None),
     FloatOp("tan", ("tan", "tanf"), None),
-    FloatOp("float->int", ("__fixsfsi", "__fixunssfsi"), 143.5),
-    FloatOp("int->float", ("__floatsisf", "__floatunsisf"), 143.5),
+    FloatOp("float->int", ("__fixsfsi", "__fixunssfsi"), None),
+    FloatOp("int->float", ("__floatsisf", "__floatunsisf"), None),
     FloatOp("compare", ("__cmpsf2", "__eqsf2", "__nesf2", "__ltsf2", "__lesf2", "__gesf2", "__gtsf2",
                         "__unordsf2"), None),
     FloatOp("floor/ceil", ("floor", "floorf", "ceil", "ceilf"), None),

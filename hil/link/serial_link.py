@@ -54,8 +54,12 @@ class SerialLink(Link):
                     host_ns = time.monotonic_ns()
                     data = port.read(waiting)
                     break
-                if time.monotonic() >= deadline:
+                left = deadline - time.monotonic()
+                if left <= 0:
                     return []
+                if left < POLL_SLICE_S:           # do not overshoot the caller's deadline
+                    time.sleep(left)
+                    continue
                 first = port.read(1)              # returns as soon as a byte arrives
                 if first:
                     host_ns = time.monotonic_ns()

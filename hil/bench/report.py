@@ -1,0 +1,58 @@
+"""The benchmark table people read: value, target and verdict, how measured, and the baseline."""
+
+from __future__ import annotations
+
+from hil.bench.figures import HIGHER, Comparison, Figure
+from hil.summary import _fmt
+
+SECTIONS = (("speed", "Speed"), ("cycles", "Firmware cycles (ATmega2560, 16 MHz)"), ("memory", "Memory"),
+            ("link", "Link and headroom"), ("recording", "Recording"))
+
+
+def _target_text(f: Figure) -> str:
+    if f.target is None:
+        return ""
+    sign = ">=" if f.better == HIGHER else "<="
+    return f"{sign} {_fmt(f.target)}  {'met' if f.met else ('NOT met' if f.met is False else '-')}"
+
+
+def format_report(figures: list[Figure], float_ops: list[dict], meta: dict,
+                  comparisons: list[Comparison] | None = None, notes: list[str] | None = None) -> str:
+    """All figures by section; with comparisons, each beside the baseline's value and their ratio."""
+    by_key = {c.key: c for c in comparisons or []}
+    width = max(len(f.label) for f in figures)
+    lines = [f"hil bench{' --quick' if meta.get('quick') else ''}: {meta.get('git_revision')} on {meta.get('host')}, "
+             f"{meta.get('date')}"]
+    for section, title in SECTIONS:
+        rows = [f for f in figures if f.section == section]
+        if not rows:
+            continue
+        lines += ["", title, "-" * len(title)]
+        last_how = None
+        for f in rows:
+            value = f"{_fmt(f.value)} {f.unit}".strip()
+            line = f"{f.label:<{width}}  {value:<22} {_target_text(f):<22}"
+            cmp = by_key.get(f.key)
+            if cmp is not None:
+                ratio = "-" if cmp.ratio is None else f"x{cmp.ratio:.3g}"
+                line += f" baseline {_fmt(cmp.baseline)} ({ratio}, {cmp.verdict})"
+            lines.append(line.rstrip())
+            how = "" if f.how == last_how else f" {f.how}"   # a run of rows measured alike says it once
+            lines.append(f"{'':<{width}}    [{f.key}]{how}")
+            last_how = f.how
+        if section == "cycles" and float_ops:
+            lines += ["", "  soft-float calls per control period (median; cost used for the floor):",
+                      f"  {'op':<12}{'calls':>7}{'measured cyc/call':>19}{'cost':>8}  source"]
+            for op in float_ops:
+                measured = op["measured_cycles_per_call"]
+                lines.append(f"  {op['op']:<12}{_fmt(op['calls_per_step']):>7}"
+                             f"{(_fmt(round(measured, 1)) if measured else '-'):>19}{_fmt(op['cost_cycles']):>8}  "
+                             f"{op['cost_source']}")
+    if comparisons is not None:
+        worse = [c.key for c in comparisons if c.verdict == "worse"]
+        lines += ["", f"baseline: {len(comparisons)} figures compared, {len(worse)} worse by more than 10 %"
+                  + (f": {', '.join(worse)}" if worse else "")]
+    for note in notes or []:
+        lines.append(f"note: {note}")
+    lines.append(f"(benchmark took {meta.get('bench_wall_s', 0):.1f} s wall)")
+    return "\n".join(lines)

@@ -1,0 +1,45 @@
+"""``hil bench``: measure speed, cost and headroom; print a table or JSON, optionally beside a baseline."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .link.paths import FIRMWARE_ELF
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print the figures as one JSON object (keys as in the table)")
+    p.add_argument("--baseline", type=Path, default=None, metavar="FILE",
+                   help="a previous 'hil bench --json' output: show each figure beside it with the ratio")
+    p.add_argument("--quick", action="store_true", help="shortened runs (seconds, for tests); figures are noisier")
+    p.add_argument("--session-seconds", type=float, default=None,
+                   help="simulated seconds of each simavr session (default 25; --quick 2)")
+    p.add_argument("--firmware", type=Path, default=FIRMWARE_ELF, help="AVR ELF (default build/avr/mecanum_hil.elf)")
+    p.add_argument("--baud", type=int, default=500000, help="link baud rate (default 500000)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+
+
+def run(args) -> int:
+    from .bench import BenchConfig, BenchError, compare, format_report, load_baseline, run_bench
+
+    if args.session_seconds is not None and not args.session_seconds > 0:
+        raise BenchError(f"--session-seconds {args.session_seconds} must be positive", "give simulated seconds, e.g. 25")
+    baseline = load_baseline(args.baseline) if args.baseline else None
+    progress = None if args.quiet else (lambda text: print(f"hil bench: {text} ...", file=sys.stderr, flush=True))
+    result = run_bench(BenchConfig(quick=args.quick, session_s=args.session_seconds, elf=args.firmware,
+                                   baud=args.baud, progress=progress))
+    comparisons = compare(result.figures, baseline) if baseline is not None else None
+    if args.json:
+        out = result.to_json()
+        if comparisons is not None:
+            out["baseline"] = {"file": str(args.baseline),
+                               "figures": {c.key: {"baseline": c.baseline, "ratio": c.ratio, "verdict": c.verdict}
+                                           for c in comparisons}}
+        json.dump(out, sys.stdout, indent=2, default=str)
+        sys.stdout.write("\n")
+    else:
+        print(format_report(result.figures, result.float_ops, result.meta, comparisons, result.notes))
+    return 0

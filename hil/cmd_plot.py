@@ -1,0 +1,19 @@
+"""``hil plot``: the paper's figure set plus step-cycle histogram and link utilisation from a recording."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", type=Path, help="an MCAP recording")
+    p.add_argument("--out", type=Path, required=True, help="folder for the PNG files")
+
+
+def run(args) -> int:
+    from .plots import plot_recording
+
+    for path in plot_recording(args.file, args.out):
+        print(path)
+    return 0

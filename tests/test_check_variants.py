@@ -1,0 +1,85 @@
+"""``hil check`` fails deliberately broken builds for the right reason: a busy delay (timing), a changed
+gain (numerics), a crude sin/cos (numerics ULP). Variants are built once into build/variants/NAME."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from hil.check import CheckConfig, run_check
+
+ROOT = Path(__file__).resolve().parent.parent
+GOLDEN = ROOT / "recordings" / "golden" / "rect-ah2.mcap"
+VARIANTS = ("slow_step", "gain", "cheap_trig")
+
+
+@pytest.fixture(scope="session")
+def variant_elfs() -> dict[str, Path]:
+    """Build the three fault variants in parallel (incremental: a second run only relinks if needed)."""
+    procs = {}
+    for name in VARIANTS:
+        build = ROOT / "build" / "variants" / name
+        procs[name] = (build, subprocess.Popen(
+            ["make", "--no-print-directory", "-C", str(ROOT / "firmware"), f"BUILD={build}",
+             f"PYTHON={ROOT / '.venv' / 'bin' / 'python'}", f"VARIANT={name}", "avr"],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
+    elfs = {}
+    for name, (build, proc) in procs.items():
+        out, _ = proc.communicate(timeout=300)
+        if proc.returncode != 0:
+            pytest.fail(f"building firmware VARIANT={name} failed:\n{out[-2000:]}")
+        elfs[name] = build / "avr" / "mecanum_hil.elf"
+    return elfs
+
+
+@pytest.fixture(scope="session")
+def golden() -> Path:
+    if not GOLDEN.exists():
+        pytest.fail(f"{GOLDEN.relative_to(ROOT)} is missing: run 'make golden'")
+    return GOLDEN
+
+
+def _failing(rep, group):
+    return [i.name for i in rep.failed if i.group == group]
+
+
+def test_busy_delay_is_a_timing_regression(variant_elfs, golden):
+    rep = run_check(CheckConfig(file=golden, firmware=variant_elfs["slow_step"], baseline=golden))
+    assert rep.exit_code == 1
+    assert "timing.step_cycles_max_vs_baseline" in _failing(rep, "timing")
+    assert "timing.loop_cycles_max_vs_baseline" in _failing(rep, "timing")
+    assert not _failing(rep, "numerics")       # the delay changes no number
+
+
+def test_changed_gain_is_a_numerics_regression(variant_elfs, golden):
+    rep = run_check(CheckConfig(file=golden, firmware=variant_elfs["gain"], baseline=golden))
+    assert rep.exit_code == 1
+    failing = _failing(rep, "numerics")
+    assert "numerics.torque.max_abs" in failing and "numerics.torque.max_rel" in failing
+    assert not _failing(rep, "timing")         # same code, same cycles (within 10 %)
+
+
+def test_cheap_trig_is_a_ulp_regression(variant_elfs, golden):
+    rep = run_check(CheckConfig(file=golden, firmware=variant_elfs["cheap_trig"], baseline=golden))
+    assert rep.exit_code == 1
+    failing = _failing(rep, "numerics")
+    assert "numerics.torque.ulp_p50_vs_baseline" in failing
+    assert "numerics.est_vel.ulp_p99_vs_baseline" in failing
+    # the crude trig is wrong by a few ULP-thousands, not by a changed law: torques stay within max_abs
+    assert "numerics.torque.max_abs" not in failing
+
+
+def test_cli_names_the_reason_and_exits_1(variant_elfs, golden, tmp_path):
+    junit = tmp_path / "check.xml"
+    proc = subprocess.run([str(ROOT / ".venv" / "bin" / "python"), "-m", "hil", "check", str(golden),
+                           "--firmware", str(variant_elfs["slow_step"]), "--baseline", str(golden),
+                           "--junit", str(junit)], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 1, proc.stderr
+    assert "REGRESSION" in proc.stdout and "timing" in proc.stdout.splitlines()[-1]
+    import xml.etree.ElementTree as ET
+
+    suite = ET.parse(junit).getroot().find("testsuite")
+    failed = [c.get("name") for c in suite.findall("testcase") if c.find("failure") is not None]
+    assert "timing.step_cycles_max_vs_baseline" in failed
