@@ -31,6 +31,14 @@ $(error unknown VARIANT '$(VARIANT)': use slow_step, gain or cheap_trig (or EXTR
 endif
 endif
 FAULT_DEFS := $(VARIANT_DEFS_$(VARIANT)) $(EXTRA_DEFS)
+# MAVLink 2 signing (core/signing.*): SIGNING_KEY_FILE=/abs/key (32 raw bytes, mode 0600) bakes the
+# key into flash; REQUIRE_SIGNED=1 (default) then rejects unsigned PARAM_SET / HIL_RESET. The flag
+# below only marks the build id (never the key itself).
+SIGNING_KEY_FILE ?=
+REQUIRE_SIGNED ?= 1
+ifneq ($(SIGNING_KEY_FILE),)
+FAULT_DEFS += -DMH_SIGNED_BUILD=$(REQUIRE_SIGNED)
+endif
 
 CORE_SRC := $(wildcard $(FW_DIR)/core/*.cpp)
 CORE_HDR := $(wildcard $(FW_DIR)/core/*.h)
@@ -131,7 +139,7 @@ sketch: $(MAV_STAMP) $(PARAMS_H) $(AVR_DIR)/build_id.h
 	cp $(FW_DIR)/mecanum_hil/mecanum_hil.ino $(SKETCH)/
 	cp $(FW_DIR)/core/*.h $(FW_DIR)/core/*.cpp $(FW_DIR)/boards/avr/board_avr.cpp $(SKETCH)/src/
 	cp -r $(GEN)/. $(SKETCH)/src/
-	cp $(AVR_DIR)/build_id.h $(SKETCH)/src/
+	cp $(AVR_DIR)/build_id.h $(AVR_DIR)/signing_key.h $(SKETCH)/src/
 	@echo "sketch ready: arduino-cli compile --fqbn arduino:avr:mega $(SKETCH)"
 
 clean:
@@ -147,3 +155,44 @@ BENCH_OBJ := $(patsubst $(FW_DIR)/%.cpp,$(AVR_DIR)/obj/%.o,$(filter-out $(FW_DIR
 bench-avr: $(BENCH_ELF)
 $(BENCH_ELF): $(BENCH_OBJ)
 	$(AVR_CXX) $(AVR_FLAGS) $^ $(AVR_LDFLAGS) -o $@
+
+# ---- libFuzzer target (firmware/fuzz/): real link.cpp + app.cpp + core on the fuzz board ----
+#   make -C firmware BUILD=/abs/build PYTHON=... fuzz     -> $(BUILD)/fuzz/fuzz_link
+# Needs clang with compiler-rt (Debian: clang libclang-rt-14-dev). Run it with tools/fuzz.sh.
+FUZZ_CXX   ?= clang++
+FUZZ_DIR   := $(BUILD)/fuzz
+FUZZ_BIN   := $(FUZZ_DIR)/fuzz_link
+FUZZ_SAN   := -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
+FUZZ_FLAGS := -O1 -g $(COMMON_FLAGS) -ffp-contract=off -fno-fast-math -fno-omit-frame-pointer \
+              -I$(FW_DIR)/fuzz -I$(FUZZ_DIR)
+FUZZ_SRC   := $(CORE_SRC) $(FW_DIR)/fuzz/board_fuzz.cpp $(FW_DIR)/fuzz/fuzz_link.cpp
+FUZZ_OBJ   := $(patsubst $(FW_DIR)/%.cpp,$(FUZZ_DIR)/obj/%.o,$(FUZZ_SRC))
+.PHONY: fuzz
+fuzz: $(FUZZ_BIN)
+$(FUZZ_DIR)/build_id.h: $(FW_SOURCES) $(GEN_TOOL) FORCE
+	@mkdir -p $(dir $@)
+	@$(PYTHON) $(GEN_TOOL) build-id --out $@ --flags "$(FUZZ_FLAGS)" $(FW_SOURCES)
+$(FUZZ_DIR)/obj/%.o: $(FW_DIR)/%.cpp $(MAV_STAMP) $(PARAMS_H) $(FUZZ_DIR)/build_id.h
+	@mkdir -p $(dir $@)
+	$(FUZZ_CXX) $(FUZZ_FLAGS) $(FUZZ_SAN) $(INCLUDES) -MMD -MP -c $< -o $@
+$(FUZZ_BIN): $(FUZZ_OBJ)
+	$(FUZZ_CXX) $(FUZZ_FLAGS) $(FUZZ_SAN) $^ -lm -o $@
+-include $(FUZZ_OBJ:.o=.d)
+
+# ---- signing key header per build dir (always generated: "no key" is a header too) ----
+SIGNING_GEN = cd $(ROOT) && $(PYTHON) -m hil.signing header --require-signed $(REQUIRE_SIGNED) \
+              $(if $(SIGNING_KEY_FILE),--key $(abspath $(SIGNING_KEY_FILE))) --out $@
+$(AVR_DIR)/signing_key.h $(HOST_DIR)/signing_key.h: FORCE
+	@mkdir -p $(dir $@)
+	@$(SIGNING_GEN)
+$(AVR_DIR)/obj/core/signing.o: $(AVR_DIR)/signing_key.h
+$(HOST_DIR)/obj/core/signing.o: $(HOST_DIR)/signing_key.h
+sketch: $(AVR_DIR)/signing_key.h
+# the fuzz build always has a key (made once under build/fuzz) so the signature path is fuzzed too
+FUZZ_KEY := $(FUZZ_DIR)/fuzz.key
+$(FUZZ_KEY):
+	@mkdir -p $(dir $@)
+	@cd $(ROOT) && $(PYTHON) -m hil.signing keygen $@ >/dev/null
+$(FUZZ_DIR)/signing_key.h: $(FUZZ_KEY)
+	@cd $(ROOT) && $(PYTHON) -m hil.signing header --require-signed 1 --key $(FUZZ_KEY) --out $@
+$(FUZZ_DIR)/obj/core/signing.o $(FUZZ_DIR)/obj/fuzz/fuzz_link.o: $(FUZZ_DIR)/signing_key.h

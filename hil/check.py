@@ -10,6 +10,7 @@ checked raises ``CheckError`` (exit code 2).
 
 from __future__ import annotations
 
+import functools
 import math
 import shutil
 import subprocess
@@ -141,8 +142,33 @@ class RunData:
     damage: str | None
 
 
-def load_run(path: Path) -> RunData:
-    """Read what the check needs from a recording; CheckError when it cannot be used."""
+def load_run(path: Path, until_s: float | None = None) -> RunData:
+    """Read what the check needs from a recording (up to frame time until_s); CheckError when unusable.
+
+    Cached per (file, size, mtime): a baseline checked against several builds is read once."""
+    path = Path(path)
+    try:
+        st = path.stat()
+    except OSError as exc:
+        raise CheckError(f"cannot read recording {path}: {exc.strerror}", "check the path")
+    run = _load_run_cached(str(path.resolve()), st.st_size, st.st_mtime_ns)
+    return run if until_s is None else _until(run, until_s)
+
+
+def _until(run: RunData, until_s: float) -> RunData:
+    """The part of a run whose frame time is at most until_s."""
+    lim = until_s * 1e6
+    keep = [m for m in run.actuators if m["time_us"] <= lim]
+    return RunData(keep, [m for m in run.telemetry if m["time_us"] <= lim],
+                   [m for m in run.frames if m["time_us"] <= lim],
+                   [m for m in run.truth if m["t"] * 1e6 <= lim + 0.5],
+                   [m for m in run.reference if m["time_us"] <= lim],
+                   run.session, run.replay, run.golden, run.truncated, run.damage)
+
+
+@functools.lru_cache(maxsize=8)
+def _load_run_cached(path_str: str, size: int, mtime_ns: int) -> RunData:
+    path = Path(path_str)
     from .record import RecordingError, open_recording
     from .replay import read_tx_records, reference_outputs
 
@@ -471,6 +497,7 @@ class CheckConfig:
     baseline: Path | None = None
     tolerances: Path | None = None
     keep_replay: Path | None = None     # keep the fresh replay's recording here
+    until_s: float | None = None        # check only frames up to this time (file and baseline alike)
 
 
 def run_check(cfg: CheckConfig) -> CheckReport:
@@ -491,7 +518,8 @@ def run_check(cfg: CheckConfig) -> CheckReport:
         tmpdir = tempfile.TemporaryDirectory(prefix="hil-check-")
         target = Path(cfg.keep_replay) if cfg.keep_replay else Path(tmpdir.name) / "replay.mcap"
         try:
-            res = replay(ReplayConfig(source=Path(cfg.file), target="sim", out=target, elf=Path(cfg.firmware)))
+            res = replay(ReplayConfig(source=Path(cfg.file), target="sim", out=target, elf=Path(cfg.firmware),
+                                      until_s=cfg.until_s))
         except CheckError:
             raise
         except HilError as exc:
@@ -500,7 +528,7 @@ def run_check(cfg: CheckConfig) -> CheckReport:
                      f"({res.actuators} replies, {res.wall_s:.1f} s)")
         notes.extend(res.notes)
     try:
-        run = load_run(target)
+        run = load_run(target, cfg.until_s)
         fig = figures(run, tol, Path(cfg.firmware) if cfg.firmware else None)
         if cfg.firmware is not None:
             src = load_run(Path(cfg.file))
@@ -515,7 +543,7 @@ def run_check(cfg: CheckConfig) -> CheckReport:
         notes.append(f"the recording is truncated ({fig['run']['damage']}): checked up to its last complete chunk")
     base = None
     if cfg.baseline is not None:
-        brun = load_run(Path(cfg.baseline))
+        brun = load_run(Path(cfg.baseline), cfg.until_s)
         base = figures(brun, tol)
         for key in ("scenario", "controller"):
             a, b = fig["run"].get(key), base["run"].get(key)

@@ -16,9 +16,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="a previous 'hil bench --json' output: show each figure beside it with the ratio")
     p.add_argument("--quick", action="store_true", help="shortened runs (seconds, for tests); figures are noisier")
     p.add_argument("--session-seconds", type=float, default=None,
-                   help="simulated seconds of each simavr session (default 25; --quick 2)")
+                   help="simulated seconds of each simavr session (default 25; --quick 1)")
     p.add_argument("--firmware", type=Path, default=FIRMWARE_ELF, help="AVR ELF (default build/avr/mecanum_hil.elf)")
     p.add_argument("--baud", type=int, default=500000, help="link baud rate (default 500000)")
+    p.add_argument("--repeat", type=int, default=1, metavar="N",
+                   help="run each wall-timed part N times and keep the best (default 1; 3 on a busy machine)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
@@ -27,10 +29,12 @@ def run(args) -> int:
 
     if args.session_seconds is not None and not args.session_seconds > 0:
         raise BenchError(f"--session-seconds {args.session_seconds} must be positive", "give simulated seconds, e.g. 25")
+    if args.repeat < 1:
+        raise BenchError(f"--repeat {args.repeat} must be at least 1", "give how many runs to keep the best of, e.g. 3")
     baseline = load_baseline(args.baseline) if args.baseline else None
     progress = None if args.quiet else (lambda text: print(f"hil bench: {text} ...", file=sys.stderr, flush=True))
     result = run_bench(BenchConfig(quick=args.quick, session_s=args.session_seconds, elf=args.firmware,
-                                   baud=args.baud, progress=progress))
+                                   baud=args.baud, repeat=args.repeat, progress=progress))
     comparisons = compare(result.figures, baseline) if baseline is not None else None
     if args.json:
         out = result.to_json()

@@ -15,6 +15,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--baseline", type=Path, default=None, help="a recording to compare against (recordings/golden/)")
     p.add_argument("--tolerances", type=Path, default=None, help="tolerances file (default hil/tolerances.toml)")
     p.add_argument("--keep-replay", type=Path, default=None, help="with --firmware: keep the replay's MCAP here")
+    p.add_argument("--until", type=float, default=None, metavar="SECONDS",
+                   help="check only the first SECONDS of frame time (the baseline's too); faster replays")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("--junit", type=Path, default=None, help="write JUnit XML (one testcase per check) to this file")
 
@@ -24,7 +26,8 @@ def run(args) -> int:
 
     try:
         rep = run_check(CheckConfig(file=args.file, firmware=args.firmware, baseline=args.baseline,
-                                    tolerances=args.tolerances, keep_replay=args.keep_replay))
+                                    tolerances=args.tolerances, keep_replay=args.keep_replay,
+                                    until_s=args.until))
     except CheckError as exc:
         if args.junit:
             args.junit.write_text(junit_xml(None, f"could not check: {exc}", str(args.file)))

@@ -42,7 +42,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print what was written as JSON")
 
 
-def compact_copy(src: Path, dst: Path, extra_metadata: dict[str, dict[str, str]]) -> int:
+def compact_copy(src: Path, dst: Path, extra_metadata: dict[str, dict[str, str]],
+                 chunk_size: int = 8 * 1024 * 1024) -> int:
     """Rewrite a complete recording with large zstd chunks plus extra metadata records; returns dst's size."""
     from mcap.writer import CompressionType, Writer
 
@@ -51,7 +52,7 @@ def compact_copy(src: Path, dst: Path, extra_metadata: dict[str, dict[str, str]]
 
     rec = open_recording(src)
     with open(dst, "wb") as f:
-        w = Writer(f, chunk_size=8 * 1024 * 1024, compression=CompressionType.ZSTD)
+        w = Writer(f, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         w.start(PROFILE, LIBRARY)
         for name, data in rec.metadata_records:
             w.add_metadata(name, data)

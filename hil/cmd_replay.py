@@ -17,6 +17,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--firmware", type=Path, default=None,
                    help="sim: the AVR ELF (default build/avr/mecanum_hil.elf); host: the host binary")
     p.add_argument("--out", type=Path, default=None, help="record the replay into this new MCAP file")
+    p.add_argument("--until", type=float, default=None, metavar="SECONDS",
+                   help="replay only the frames up to SECONDS of frame time")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -25,7 +27,7 @@ def run(args) -> int:
 
     cfg = ReplayConfig(source=args.file, target=args.target, out=args.out,
                        elf=args.firmware if args.target == "sim" else None,
-                       host_binary=args.firmware if args.target == "host" else None)
+                       host_binary=args.firmware if args.target == "host" else None, until_s=args.until)
     result = replay(cfg)
     if args.json:
         json.dump(dataclasses.asdict(result), sys.stdout, indent=2)

@@ -59,7 +59,7 @@ def config_from_args(args) -> SessionConfig:
         target=args.target, scenario=args.scenario, controller=args.controller, uncertainty=args.uncertainty,
         variation=args.variation, rate_hz=args.rate, baud=args.baud, duration_s=args.duration, seed=args.seed,
         record=getattr(args, "record", None), realtime=args.realtime, elf=args.firmware,
-        host_binary=args.host_binary, params=parse_assignments(args.param, table), timeout_s=args.timeout,
+        host_binary=args.host_binary, params=parse_assignments(args.param, table), timeout_s=args.timeout, handshake_timeout_s=args.timeout,
         reset_on_open=not args.no_reset, faults=list(args.fault))
 
 
@@ -73,6 +73,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     from .progress import Progress
 
+    if any(spec.strip() == "help" for spec in args.fault):
+        from .faults import help_text
+
+        print(help_text())
+        return 0
     cfg = config_from_args(args)
     progress = Progress(f"hil run {cfg.target}", enabled=not args.quiet)
     try:

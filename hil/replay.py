@@ -49,6 +49,7 @@ class ReplayConfig:
     baud: int | None = None               # None: the recording's
     tail_ns: int = 1_000_000              # sim: run this long past the source's last byte
     timeout_s: float = 5.0                # host: longest wait for one reply
+    until_s: float | None = None          # stop before the first sensor frame later than this (frame time)
 
     def validate(self) -> None:
         """Reject unknown targets and missing builds with a message that says what to do."""
@@ -100,6 +101,18 @@ def read_tx_records(recording) -> list[TxRecord]:
     if not out:
         raise ReplayError(f"{recording.path}: {TX_TOPIC} holds no bytes", "record a session that ran")
     return out
+
+
+def cut_records(records: list[TxRecord], until_s: float | None) -> list[TxRecord]:
+    """The records up to (not including) the first carrying a sensor frame later than until_s (frame time)."""
+    if until_s is None:
+        return records
+    limit_us = until_s * 1e6
+    dec = FrameDecoder()
+    for i, r in enumerate(records):
+        if any(m.get_type() == "HIL_SENSOR_FRAME" and m.time_us > limit_us for m in dec.feed(r.data)):
+            return records[:i]
+    return records
 
 
 def last_rx_ns(recording) -> int | None:
@@ -196,7 +209,10 @@ def replay(cfg: ReplayConfig, recording=None) -> ReplayResult:
 
     cfg.validate()
     rec = recording if recording is not None else open_recording(cfg.source)
-    records = read_tx_records(rec)
+    all_records = read_tx_records(rec)
+    records = cut_records(all_records, cfg.until_s)
+    if not records:
+        raise ReplayError(f"no rig->firmware bytes before {cfg.until_s:g} s in {cfg.source}", "give a later --until")
     wall0 = time.monotonic()
     result = ReplayResult(source=str(cfg.source), target=cfg.target, out=str(cfg.out) if cfg.out else None,
                           source_truncated=rec.truncated)
@@ -219,7 +235,7 @@ def replay(cfg: ReplayConfig, recording=None) -> ReplayResult:
         if cfg.target == "reference":
             _replay_reference(records, out, result)
         elif cfg.target == "sim":
-            _replay_sim(rec, records, cfg, Path(firmware), out, result)
+            _replay_sim(rec, records, all_records, cfg, Path(firmware), out, result)
         else:
             _replay_host(records, cfg, Path(firmware), out, result)
     finally:
@@ -254,7 +270,7 @@ def _session_baud(rec, cfg: ReplayConfig) -> int:
         return 500000
 
 
-def _replay_sim(rec, records: list[TxRecord], cfg: ReplayConfig, elf: Path, out: _Output,
+def _replay_sim(rec, records: list[TxRecord], all_records: list[TxRecord], cfg: ReplayConfig, elf: Path, out: _Output,
                 result: ReplayResult) -> None:
     from .link import SimavrLink
 
@@ -269,7 +285,8 @@ def _replay_sim(rec, records: list[TxRecord], cfg: ReplayConfig, elf: Path, out:
             link_ns = link.now_ns()
             link.write(r.data)
             out.tx(r.data, time.monotonic_ns(), link_ns, _count_tx(r.data, tx_decoder, result))
-        end = max(records[-1].link_ns, last_rx_ns(rec) or 0) + cfg.tail_ns
+        end = (max(records[-1].link_ns, last_rx_ns(rec) or 0) if len(records) == len(all_records)
+               else records[-1].link_ns + 5_000_000) + cfg.tail_ns
         for ch in link.advance_to(end):
             result.rx_bytes += len(ch.data)
             _count_rx(out.rx(ch), result)

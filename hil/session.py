@@ -202,10 +202,10 @@ class Session:
         cfg = self.cfg
         fw_file = (cfg.elf or DEFAULT_ELF) if cfg.kind == "sim" else (
             (cfg.host_binary or DEFAULT_HOST) if cfg.kind == "host" else None)
-        meta = {k: str(v) for k, v in asdict(cfg).items() if k not in ("params",)}
+        meta = {k: _portable(v) for k, v in asdict(cfg).items() if k not in ("params",)}
         meta.update(params=";".join(f"{k}={v}" for k, v in sorted(cfg.params.items())),
                     git_revision=git_revision(), dialect_hash=f"0x{dialect.dialect_hash():08x}",
-                    firmware_file=str(fw_file or ""), firmware_sha256=file_sha256(fw_file),
+                    firmware_file=_portable(fw_file or ""), firmware_sha256=file_sha256(fw_file),
                     rig_version=__import__("hil").__version__)
         return meta
 
@@ -307,6 +307,13 @@ class Session:
                 f"firmware version {self.identity.version_str} does not match the rig's "
                 f"{fw_want // 10000}.{fw_want // 100 % 100}.{fw_want % 100}",
                 "flash the firmware built from this checkout")
+        if self.recorder is not None:
+            ident = self.identity
+            self.recorder.metadata("hil.firmware", {
+                "board": ident.board, "fw_version": ident.version_str, "build_id": f"0x{ident.build_id:08x}",
+                "dialect_hash": f"0x{ident.dialect_hash:08x}", "cycle_hz": str(ident.cycle_hz),
+                "sram_static": str(ident.sram_static), "param_count": str(ident.param_count),
+                "boot_count": str(self.boot_count if self.boot_count is not None else "")})
         self._log(2, f"handshake: board={self.identity.board} fw={self.identity.version_str} "
                      f"dialect=0x{want:08x} build=0x{self.identity.build_id:08x}")
 
@@ -352,6 +359,9 @@ class Session:
             self._handshake()
             for name, value in self.controller_params().items():
                 self._set_param(name, value)
+            if self.recorder is not None:     # every parameter in force on the board
+                in_force = {**self.table.defaults(), **self.controller_params()}
+                self.recorder.metadata("hil.params", {k: repr(float(v)) for k, v in in_force.items()})
             pose = world.initial_pose()
             self._send(self.encoder.reset(pose))
             self._wait_for(lambda m: m.get_type() == "HIL_TELEMETRY", cfg.timeout_s, "HIL_TELEMETRY acknowledging HIL_RESET")
@@ -534,6 +544,16 @@ class _RefAgreement:
         return {"ref_torque_max_abs_err": self.max_abs,
                 "ref_torque_rms_err": (self.sum_sq / self.n) ** 0.5 if self.n else 0.0,
                 "ref_steps_compared": self.n}
+
+
+def _portable(value) -> str:
+    """A setting as text; paths inside the checkout relative to it (recordings travel between machines)."""
+    if isinstance(value, Path) or (isinstance(value, str) and value.startswith("/")):
+        try:
+            return str(Path(value).resolve().relative_to(REPO_ROOT))
+        except ValueError:
+            return str(value)
+    return str(value)
 
 
 def _jsonable(obj):

@@ -132,8 +132,13 @@ class SensorSuite:
         self.gyro_bias = math.radians(float(self.rng.uniform(-1, 1)) * config.gyro_bias_dps) if n else 0.0
         bw = config.imu_bandwidth_hz
         self.alpha = 1.0 if bw is None else 1.0 - math.exp(-2.0 * math.pi * bw / sample_rate_hz)
-        self._filt: Optional[list[float]] = None
+        self._filt: Optional[tuple] = None
         self._noise: list = []
+        c = constants
+        # hot-path constants, each the same float the plain formulas compute per sample
+        self._gyro_sigma = math.radians(config.gyro_noise_dps)
+        self._k_acc = c.ACC_LSB_PER_G / c.GRAVITY
+        self._k_enc = cpr / (2.0 * math.pi)
 
     def _normals(self) -> list:
         """Five standard normals for one IMU sample (drawn from the run's rng in blocks, for speed)."""
@@ -146,35 +151,46 @@ class SensorSuite:
         """One IMU sample from the true world-frame acceleration of Q, heading and yaw rate."""
         cfg, c = self.config, self.constants
         cs, sn = math.cos(theta), math.sin(theta)
-        raw = [cs * acc_world_xy[0] + sn * acc_world_xy[1], -sn * acc_world_xy[0] + cs * acc_world_xy[1], c.GRAVITY, omega]
+        axw, ayw = acc_world_xy[0], acc_world_xy[1]
+        r0, r1, r2, r3 = cs * axw + sn * ayw, -sn * axw + cs * ayw, c.GRAVITY, omega
         f = self._filt
-        if f is None:
-            f = raw
-        elif self.alpha != 1.0:
+        if f is not None and self.alpha != 1.0:
             a = self.alpha
-            f = [f[0] + a * (raw[0] - f[0]), f[1] + a * (raw[1] - f[1]), f[2] + a * (raw[2] - f[2]), f[3] + a * (raw[3] - f[3])]
-        else:
-            f = raw
-        self._filt = f
+            f0, f1, f2, f3 = f
+            r0, r1, r2, r3 = f0 + a * (r0 - f0), f1 + a * (r1 - f1), f2 + a * (r2 - f2), f3 + a * (r3 - f3)
+        self._filt = (r0, r1, r2, r3)
         heading = theta
         if cfg.noise:
             e = self._normals()
             b, sa = self.acc_bias, cfg.acc_noise_mps2
-            acc = [f[0] + b[0] + sa * e[0], f[1] + b[1] + sa * e[1], f[2] + b[2] + sa * e[2]]
-            gyro = f[3] + self.gyro_bias + math.radians(cfg.gyro_noise_dps) * e[3]
+            r0, r1, r2 = r0 + b[0] + sa * e[0], r1 + b[1] + sa * e[1], r2 + b[2] + sa * e[2]
+            r3 = r3 + self.gyro_bias + self._gyro_sigma * e[3]
             heading = theta + cfg.heading_noise_rad * e[4]
-        else:
-            acc, gyro = f[:3], f[3]
-        return encode_imu(acc, gyro, heading, c)
+        # encode_imu, inlined: round to nearest, saturate to int16
+        floor = math.floor
+        k_acc = self._k_acc
+        n0 = int(floor(r0 * k_acc + 0.5))
+        n1 = int(floor(r1 * k_acc + 0.5))
+        n2 = int(floor(r2 * k_acc + 0.5))
+        n3 = int(floor(math.degrees(r3) * c.GYRO_LSB_PER_DPS + 0.5))
+        n4 = int(floor(wrap_pi(heading) / c.HEADING_RAD_PER_LSB + 0.5))
+        if not (INT16_MIN <= n0 <= INT16_MAX and INT16_MIN <= n1 <= INT16_MAX and INT16_MIN <= n2 <= INT16_MAX):
+            n0, n1, n2 = (INT16_MIN if n < INT16_MIN else INT16_MAX if n > INT16_MAX else n for n in (n0, n1, n2))
+        if not INT16_MIN <= n3 <= INT16_MAX:
+            n3 = INT16_MIN if n3 < INT16_MIN else INT16_MAX
+        if not INT16_MIN <= n4 <= INT16_MAX:
+            n4 = INT16_MIN if n4 < INT16_MIN else INT16_MAX
+        return (n0, n1, n2), n3, n4
 
     def encoders(self, psi: Sequence[float]) -> list[int]:
         """Encoder ticks of the four wheels (same result as encoder_ticks, inlined for speed)."""
-        k = self.cpr / (2.0 * math.pi)
+        k = self._k_enc
         floor = math.floor
-        out = [floor(p * k) for p in psi]
-        if max(out) >= 2 ** 31 or min(out) < -2 ** 31:
-            out = [((n + 2 ** 31) % 2 ** 32) - 2 ** 31 for n in out]
-        return out
+        n0, n1, n2, n3 = floor(psi[0] * k), floor(psi[1] * k), floor(psi[2] * k), floor(psi[3] * k)
+        lo, hi = -2 ** 31, 2 ** 31 - 1
+        if lo <= n0 <= hi and lo <= n1 <= hi and lo <= n2 <= hi and lo <= n3 <= hi:
+            return [n0, n1, n2, n3]
+        return [((n + 2 ** 31) % 2 ** 32) - 2 ** 31 for n in (n0, n1, n2, n3)]
 
     def ranges(self, pose: Sequence[float], arena: Optional[Sequence[float]]) -> list[int]:
         """The six range_mm values at a pose."""

@@ -127,6 +127,7 @@ class Trajectory:
             t += T
         self._moves = moves
         self._starts = [m.t0 for m in moves]
+        self._last_move = 0          # sample()'s cache of the move it last used (a lookup hint, not state)
         self._end_pose: Vec3 = (pts[-1][0], pts[-1][1], th)
         self.motion_s = t
         self.duration_s = t + config.end_hold_s
@@ -145,11 +146,16 @@ class Trajectory:
         """Desired pose, velocity, acceleration at time t (s); holds the end pose after the last move."""
         if t >= self.motion_s:
             return self._end_pose, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
-        i = bisect.bisect_right(self._starts, t) - 1
-        if i < 0:
-            return self._moves[0].a, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+        starts = self._starts
+        i = self._last_move          # the move of the previous call: checked, else found by bisection
+        if not (starts[i] <= t and (i + 1 == len(starts) or t < starts[i + 1])):
+            i = bisect.bisect_right(starts, t) - 1
+            if i < 0:
+                return self._moves[0].a, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+            self._last_move = i
         m = self._moves[i]
         d, v, a = _progress(m, t - m.t0)
         u0, u1, u2 = m.u
-        return ((m.a[0] + d * u0, m.a[1] + d * u1, m.a[2] + d * u2),
+        p0 = m.a
+        return ((p0[0] + d * u0, p0[1] + d * u1, p0[2] + d * u2),
                 (v * u0, v * u1, v * u2), (a * u0, a * u1, a * u2))

@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Optional, Sequence
 
-from .dynamics import derivs, plant_coeffs
+from .dynamics import derivs, plant_coeffs, rk4_period
 from .errors import ConfigError
 from .params import HilConstants, RobotParams
 from .scenarios import Scenario, make as make_scenario
@@ -23,6 +23,7 @@ from .uncertainty import VARIATIONS, UncertaintyConfig, UncertaintyModel
 
 CONTROLLERS = ("h2", "ah2")
 CHASSIS_HALF = (0.40, 0.194)      # half length, half width of the 0.80 m x 0.388 m chassis
+_TWO_PI = 2.0 * math.pi
 
 
 @dataclass(frozen=True)
@@ -92,6 +93,9 @@ class World:
         self._next_ping_k = 0
         self._ping_every = self.config.control_rate_hz / self.sensor_config.ping_rate_hz
         self._frame_cache: Optional[tuple[int, dict]] = None
+        self._ref_cache: Optional[tuple[int, tuple]] = None
+        self._time_varying = self.uncertainty.time_varying
+        self._arena = self.scenario.arena
         self._sum_e2 = 0.0
         self._max_e = 0.0
         self._sum_th2 = 0.0
@@ -126,17 +130,31 @@ class World:
 
     def sensor_frame(self) -> dict:
         """The HIL_SENSOR_FRAME fields at the current time (one IMU sample per control period; cached)."""
-        if self._frame_cache is not None and self._frame_cache[0] == self._k:
-            return self._frame_cache[1]
+        cache = self._frame_cache
+        if cache is not None and cache[0] == self._k:
+            return cache[1]
         s = self._s
-        pr, vr, ar = self.trajectory.sample(self.time_s)
-        t0, t1, t2, t3 = (T / self._coeffs.r for T in self._torque)
-        ax, ay, _aw, *_ = derivs(s[2], s[3], s[4], s[5], t0, t1, t2, t3, self._coeffs)
-        acc, gyro, heading = self._sensors.imu((ax, ay), s[2], s[5])
-        frame = {"time_us": self.time_us, "ref_pos": pr, "ref_vel": vr, "ref_acc": ar,
-                 "enc": self._sensors.encoders(s[6:10]), "acc": acc, "gyro_z": gyro, "heading": heading}
+        pr, vr, ar = self._reference_now()
+        k = self._coeffs
+        r = k.r
+        T = self._torque
+        th, w = s[2], s[5]
+        ax, ay, _aw, _w0, _w1, _w2, _w3 = derivs(th, s[3], s[4], w, T[0] / r, T[1] / r, T[2] / r, T[3] / r, k)
+        sensors = self._sensors
+        acc, gyro, heading = sensors.imu((ax, ay), th, w)
+        frame = {"time_us": int(round(self._k * self.dt * 1e6)) & 0xFFFFFFFF, "ref_pos": pr, "ref_vel": vr,
+                 "ref_acc": ar, "enc": sensors.encoders(s[6:10]), "acc": acc, "gyro_z": gyro, "heading": heading}
         self._frame_cache = (self._k, frame)
         return frame
+
+    def _reference_now(self):
+        """trajectory.sample(time_s), computed once per control instant (advance() fills it for the next one)."""
+        cache = self._ref_cache
+        if cache is not None and cache[0] == self._k:
+            return cache[1]
+        ref = self.trajectory.sample(self._k * self.dt)
+        self._ref_cache = (self._k, ref)
+        return ref
 
     def ranges_due(self) -> Optional[dict]:
         """A HIL_RANGES dict (time_us, range_mm[6]) when a ping is due at the current time, else None."""
@@ -152,50 +170,38 @@ class World:
         if len(torque4) != 4:
             raise ConfigError(f"advance() needs 4 wheel torques (FL, FR, RL, RR), got {len(torque4)}")
         lim = self._params.tau_max
-        T = [min(lim, max(-lim, float(v))) for v in torque4]
-        if not all(math.isfinite(v) for v in T):
+        nlim = -lim
+        T0, T1, T2, T3 = torque4
+        T0 = min(lim, max(nlim, float(T0)))
+        T1 = min(lim, max(nlim, float(T1)))
+        T2 = min(lim, max(nlim, float(T2)))
+        T3 = min(lim, max(nlim, float(T3)))
+        isfinite = math.isfinite
+        if not (isfinite(T0) and isfinite(T1) and isfinite(T2) and isfinite(T3)):
             raise ConfigError(f"advance() got a non-finite torque {list(torque4)!r}; check the controller output")
-        self._torque = tuple(T)
-        if self.uncertainty.time_varying:
-            self._params = self.uncertainty.true_params(self.time_s)
+        self._torque = (T0, T1, T2, T3)
+        dt = self.dt
+        if self._time_varying:
+            self._params = self.uncertainty.true_params(self._k * dt)
             self._coeffs = plant_coeffs(self._params)
         k = self._coeffs
         ir = 1.0 / k.r
-        t0, t1, t2, t3 = T[0] * ir, T[1] * ir, T[2] * ir, T[3] * ir
-        h = self.dt / self.n_sub
-        x, y, th, vx, vy, w, q0, q1, q2, q3 = self._s
-        hh, h6 = 0.5 * h, h / 6.0
-        for _ in range(self.n_sub):
-            a1x, a1y, a1w, p10, p11, p12, p13 = derivs(th, vx, vy, w, t0, t1, t2, t3, k)
-            v2x, v2y, v2w = vx + hh * a1x, vy + hh * a1y, w + hh * a1w
-            a2x, a2y, a2w, p20, p21, p22, p23 = derivs(th + hh * w, v2x, v2y, v2w, t0, t1, t2, t3, k)
-            v3x, v3y, v3w = vx + hh * a2x, vy + hh * a2y, w + hh * a2w
-            a3x, a3y, a3w, p30, p31, p32, p33 = derivs(th + hh * v2w, v3x, v3y, v3w, t0, t1, t2, t3, k)
-            v4x, v4y, v4w = vx + h * a3x, vy + h * a3y, w + h * a3w
-            a4x, a4y, a4w, p40, p41, p42, p43 = derivs(th + h * v3w, v4x, v4y, v4w, t0, t1, t2, t3, k)
-            x += h6 * (vx + 2.0 * (v2x + v3x) + v4x)
-            y += h6 * (vy + 2.0 * (v2y + v3y) + v4y)
-            th += h6 * (w + 2.0 * (v2w + v3w) + v4w)
-            q0 += h6 * (p10 + 2.0 * (p20 + p30) + p40)
-            q1 += h6 * (p11 + 2.0 * (p21 + p31) + p41)
-            q2 += h6 * (p12 + 2.0 * (p22 + p32) + p42)
-            q3 += h6 * (p13 + 2.0 * (p23 + p33) + p43)
-            vx += h6 * (a1x + 2.0 * (a2x + a3x) + a4x)
-            vy += h6 * (a1y + 2.0 * (a2y + a3y) + a4y)
-            w += h6 * (a1w + 2.0 * (a2w + a3w) + a4w)
-        self._s = [x, y, th, vx, vy, w, q0, q1, q2, q3]
-        self._k += 1
-        self._energy += (T[0] * T[0] + T[1] * T[1] + T[2] * T[2] + T[3] * T[3]) * self.dt
-        pr, _, _ = self.trajectory.sample(self.time_s)
-        ex, ey = x - pr[0], y - pr[1]
+        n_sub = self.n_sub
+        self._s = s = rk4_period(self._s, (T0 * ir, T1 * ir, T2 * ir, T3 * ir), k, dt / n_sub, n_sub)
+        self._k = kk = self._k + 1
+        self._energy += (T0 * T0 + T1 * T1 + T2 * T2 + T3 * T3) * dt
+        ref = self.trajectory.sample(kk * dt)
+        self._ref_cache = (kk, ref)
+        pr = ref[0]
+        ex, ey = s[0] - pr[0], s[1] - pr[1]
         e2 = ex * ex + ey * ey
         self._sum_e2 += e2
         if e2 > self._max_e:
             self._max_e = e2
-        eth = wrap_pi(th - pr[2])
+        eth = math.remainder(s[2] - pr[2], _TWO_PI)      # wrap_pi, whose -pi -> pi does not change eth^2
         self._sum_th2 += eth * eth
         self._n_err += 1
-        if self.scenario.arena is not None:
+        if self._arena is not None:
             c = self._corner_contact()
             if c and not self._in_contact:
                 self._contacts += 1

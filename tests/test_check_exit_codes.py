@@ -114,16 +114,18 @@ def test_missing_elf_exits_2(recording):
 
 
 def test_truncated_recording_is_checked_up_to_its_last_chunk(recording, tmp_path):
-    cut = tmp_path / "cut.mcap"
-    data = recording.read_bytes()
-    cut.write_bytes(data[: int(len(data) * 0.7)])
+    from hil.cmd_golden import compact_copy
     from hil.record import open_recording
 
-    if not open_recording(cut).truncated:
-        pytest.fail("cutting the file did not truncate it")
-    proc = hil("check", cut, "--baseline", recording)
-    assert proc.returncode in (0, 1, 2)
-    if proc.returncode == 2:        # cut inside the only chunk: nothing usable, and it says why
-        assert "truncated" in proc.stderr
-    else:
-        assert "truncated" in proc.stdout and "last complete chunk" in proc.stdout
+    chunked = tmp_path / "chunked.mcap"
+    compact_copy(recording, chunked, {}, chunk_size=32 * 1024)   # many small chunks, as a long run has
+    cut = tmp_path / "cut.mcap"
+    data = chunked.read_bytes()
+    cut.write_bytes(data[: int(len(data) * 0.7)])
+    assert open_recording(cut).truncated
+    proc = hil("check", cut, "--baseline", recording, "--json")
+    report = json.loads(proc.stdout)
+    assert report["figures"]["run"]["truncated"] is True
+    assert any("last complete chunk" in n for n in report["notes"])
+    assert 0 < report["figures"]["run"]["actuators"] < 300
+    assert proc.returncode in (0, 1)

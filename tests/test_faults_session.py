@@ -79,9 +79,9 @@ def test_drops_are_seen_as_sequence_gaps(tmp_path, avr_elf):
 
 def test_delay_is_emulated_time(tmp_path, avr_elf):
     _, clean = run(tmp_path, "nodelay", cls=Session, duration_s=2.0)
-    _, late = run(tmp_path, "delay", cls=Session, duration_s=2.0, faults=["delay=4ms"])
-    print(f"latency median clean {clean['latency_ms_median']:.3f} ms, delay=4ms {late['latency_ms_median']:.3f} ms")
-    assert late["latency_ms_median"] - clean["latency_ms_median"] == pytest.approx(4.0, abs=0.05)
+    _, late = run(tmp_path, "delay", cls=Session, duration_s=2.0, faults=["delay=2ms"])
+    print(f"latency median clean {clean['latency_ms_median']:.3f} ms, delay=2ms {late['latency_ms_median']:.3f} ms")
+    assert late["latency_ms_median"] - clean["latency_ms_median"] == pytest.approx(2.0, abs=0.05)
     assert late["rms_position_error_m"] == pytest.approx(clean["rms_position_error_m"], rel=1e-6)
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
 from pathlib import Path
 
 import pytest
@@ -28,10 +27,10 @@ def test_golden_file_is_small_and_complete(name):
     assert rec.summary()["/mavlink/rx/HIL_ACTUATOR"].count >= 2000
 
 
-@pytest.mark.parametrize("name", ("rect-ah2", "field-h2"))
-def test_fresh_build_passes_against_golden(name, avr_elf):
+@pytest.mark.parametrize("name, until_s", [("rect-ah2", None), ("field-ah2", 8.0)])
+def test_fresh_build_passes_against_golden(name, until_s, avr_elf):
     golden = GOLDEN_DIR / f"{name}.mcap"
-    rep = run_check(CheckConfig(file=golden, firmware=avr_elf, baseline=golden))
+    rep = run_check(CheckConfig(file=golden, firmware=avr_elf, baseline=golden, until_s=until_s))
     groups = rep.reasons()
     if groups == ["budget"]:
         over = ", ".join(f"{i.name} {i.value:.0f} > {i.limit:.0f}" for i in rep.failed)
@@ -39,14 +38,16 @@ def test_fresh_build_passes_against_golden(name, avr_elf):
     assert rep.exit_code == 0, [(i.name, i.value, i.limit) for i in rep.failed]
 
 
-def test_cli_exit_code_matches_report(avr_elf, tmp_path):
-    golden = GOLDEN_DIR / "rect-h2.mcap"
-    proc = subprocess.run([str(ROOT / ".venv" / "bin" / "python"), "-m", "hil", "check", str(golden),
-                           "--firmware", str(avr_elf), "--baseline", str(golden), "--json"],
-                          capture_output=True, text=True, cwd=ROOT)
+def test_cli_exit_code_matches_report(avr_elf, capsys):
     import json
 
-    report = json.loads(proc.stdout)
-    assert proc.returncode == report["exit_code"]
+    from hil.cli import main
+
+    golden = GOLDEN_DIR / "rect-h2.mcap"
+    code = main(["check", str(golden), "--firmware", str(avr_elf), "--baseline", str(golden), "--until", "4",
+                 "--json"])
+    report = json.loads(capsys.readouterr().out)
+    assert code == report["exit_code"]
     assert report["exit_code"] in (0, 1) and set(report["regressions"]) <= {"budget"}
     assert report["figures"]["resources"]["flash_bytes"] > 0
+    assert report["figures"]["run"]["actuators"] == 401       # frames at 0, 10 ms, ..., 4 s

@@ -68,8 +68,9 @@ def test_host_replay_reproduces_host_outputs(tmp_path, host_binary):
     _, act1, tel1 = _outputs(out)
     assert res.actuators == len(act0) == 200
     assert [a["torque"] for a in act1] == [a["torque"] for a in act0]
+    assert 0 <= len(tel1) - len(tel0) <= 1      # the replay may also catch the last step's telemetry
     for key in ("lambda_hat", "est_pos", "est_vel"):
-        assert [t[key] for t in tel1] == [t[key] for t in tel0]
+        assert [t[key] for t in tel1[:len(tel0)]] == [t[key] for t in tel0]
 
 
 def test_reference_replay_matches_session_reference(sim_recording, tmp_path):

@@ -192,6 +192,10 @@ static void on_sensor_frame(App &app, const mavlink_message_t &msg)
 
 static void on_message(App &app, const mavlink_message_t &msg)
 {
+    if (signing_required(msg.msgid) && !app.link.rx_signed) { /* REQUIRE_SIGNED build */
+        link_reject(app.link);
+        return;
+    }
     switch (msg.msgid) {
     case MAVLINK_MSG_ID_HIL_SENSOR_FRAME: on_sensor_frame(app, msg); break;
     case MAVLINK_MSG_ID_HIL_RANGES: on_ranges(app, msg); break;

@@ -4,12 +4,33 @@
 
 static const float HEADING_SCALE = MH_HEADING_RAD_PER_LSB;
 static const float GYRO_SCALE = (3.14159265358979f / 180.0f) / MH_GYRO_LSB_PER_DPS;
+static_assert(MH_HEADING_RAD_PER_LSB == 1.0e-4f, "mh_sincos_heading's quadrant limits assume 1e-4 rad per LSB");
+
+/** wrap_pi for |a| < 3 pi: the same float operation as wrap_pi's (a -+ 2 pi), without ceilf. */
+static inline float wrap_pi_near(float a)
+{
+    if (a > MH_PI) return a - MH_TWO_PI;
+    if (a <= -MH_PI) return a + MH_TWO_PI;
+    return a;
+}
+
+/** sin and cos of the heading sample (= of theta modulo 2 pi); crude under MH_FAULT_CHEAP_TRIG. */
+static inline void heading_sincos(int16_t lsb, float hf, float *s, float *c)
+{
+#ifdef MH_FAULT_CHEAP_TRIG
+    (void)lsb;
+    fault_sincos(hf, s, c);
+#else
+    mh_sincos_heading(lsb, hf, s, c);
+#endif
+}
 
 void estimator_reset(EstimatorState &st, const float pose[3])
 {
     kahan_set(st.x, pose[0]);
     kahan_set(st.y, pose[1]);
     st.theta = pose[2];
+    st.theta_wrapped = wrap_pi(pose[2]);
     st.vel[0] = st.vel[1] = st.vel[2] = 0.0f;
     for (uint8_t i = 0; i < 4; ++i) st.enc_prev[i] = 0;
     st.first = 1;
@@ -20,14 +41,19 @@ void estimator_rebaseline(EstimatorState &st) { st.first = 1; }
 void estimator_update(EstimatorState &st, const SensorSample &in, const Model &m, float *sin_theta,
                       float *cos_theta)
 {
+    /* theta += wrap_pi(heading - wrap_pi(theta)); wrap_pi(theta) is the previous heading's wrap
+     * (equal modulo 2 pi, and both lie in (-pi, pi]), so no ceilf on a large unwrapped theta */
     const float theta_prev = st.theta;
     const float heading = (float)in.heading * HEADING_SCALE;
-    st.theta = theta_prev + wrap_pi(heading - wrap_pi(theta_prev));
+    const float dtheta = wrap_pi_near(heading - st.theta_wrapped);
+    st.theta = theta_prev + dtheta;
+    st.theta_wrapped = wrap_pi_near(heading);
+    /* sin/cos of theta from the heading sample (theta = heading modulo 2 pi) */
+    heading_sincos(in.heading, heading, sin_theta, cos_theta);
     if (st.first) { /* only the encoder baseline (and theta by the rule above); velocity 0 */
         for (uint8_t i = 0; i < 4; ++i) st.enc_prev[i] = in.enc[i];
         st.first = 0;
         st.vel[0] = st.vel[1] = st.vel[2] = 0.0f;
-        fault_sincos(st.theta, sin_theta, cos_theta);
         return;
     }
     /* integer tick sums first (exact), then one conversion each: the pseudo-inverse of J
@@ -43,13 +69,16 @@ void estimator_update(EstimatorState &st, const SensorSample &in, const Model &m
     const float vb1 = m.vel_per_tick * (float)sum1;
     /* the body yaw rate sum(J_i2 w_i)/(4 L^2) is not needed: theta' comes from the gyro */
 
-    /* sin/cos of theta once; theta_mid = theta - h by a small-angle rotation */
-    fault_sincos(st.theta, sin_theta, cos_theta);
-    const float theta_mid = theta_prev + 0.5f * (st.theta - theta_prev);
-    const float h = st.theta - theta_mid;
-    float s, c;
-    if (fabsf(h) <= MH_SMALL_ANGLE) mh_rotate_back(*sin_theta, *cos_theta, h, &s, &c);
-    else fault_sincos(theta_mid, &s, &c);
+    /* theta_mid = theta - h with h = half the increment: a small-angle rotation of (s, c),
+     * nothing at all when the heading did not change */
+    const float h = 0.5f * dtheta;
+    float s = *sin_theta, c = *cos_theta;
+    if (h == 0.0f) {
+    } else if (fabsf(h) <= MH_SMALL_ANGLE) {
+        mh_rotate_back(*sin_theta, *cos_theta, h, &s, &c);
+    } else {
+        fault_sincos(heading - h, &s, &c);
+    }
     const float vx = c * vb0 - s * vb1;
     const float vy = s * vb0 + c * vb1;
     st.vel[0] = vx;

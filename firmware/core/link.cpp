@@ -34,9 +34,18 @@ uint8_t link_feed(Link &l, uint8_t byte)
         else ++l.count.crc_errors;
         return 0;
     }
-    if (r != MAVLINK_FRAMING_OK || !length_ok(l.rx) || (l.rx.incompat_flags & MAVLINK_IFLAG_SIGNED)) {
+    if (r != MAVLINK_FRAMING_OK || !length_ok(l.rx) || (l.rx.incompat_flags & ~MAVLINK_IFLAG_SIGNED)) {
         ++l.count.rejected;
         return 0;
+    }
+    /* signed: checked against this build's key (none: rejected); bad ones leave no trace */
+    l.rx_signed = 0;
+    if (l.rx.incompat_flags & MAVLINK_IFLAG_SIGNED) {
+        if (signing_check(l.signing, l.rx) != SIGNING_OK) {
+            ++l.count.rejected;
+            return 0;
+        }
+        l.rx_signed = 1;
     }
     if (l.rx.sysid == MH_SYSID && l.rx.compid == MH_COMPID) { /* our own frame echoed back */
         ++l.count.rejected;

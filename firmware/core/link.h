@@ -3,6 +3,7 @@
 #pragma once
 #include <stdint.h>
 #include "mavlink_cfg.h"
+#include "signing.h"
 
 /** Link health counters reported in HIL_TELEMETRY (all wrap at 65536). */
 struct LinkCounters {
@@ -21,11 +22,14 @@ struct Link {
     uint8_t have_seq;
     uint8_t overrun_seen;  /* parser's buffer_overrun counter at the last look */
     uint16_t last_frame_bytes; /* wire length of the last accepted frame */
+    uint8_t rx_signed;     /* l.rx carried a valid signature (see signing.h) */
+    Signing signing;       /* replay state of signed frames */
 };
 
 /** Fresh parser and counters. */
 void link_init(Link &l);
-/** Feed one byte; returns 1 when l.rx holds a valid frame (CRC ok, known id, sane length). */
+/** Feed one byte; returns 1 when l.rx holds a valid frame (CRC ok, known id, sane length, and
+ *  if signed, a right signature with a fresh timestamp: then l.rx_signed is 1). */
 uint8_t link_feed(Link &l, uint8_t byte);
 /** Count a well-framed message the application rejects (wrong target, non-finite values);
  *  it stays counted in frames_ok, which counts framing only. */

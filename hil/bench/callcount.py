@@ -7,14 +7,12 @@ tools/simavr_bridge/README.md, request ``C``.
 
 from __future__ import annotations
 
-import os
+import dataclasses
+
 import struct
-import subprocess
-import tempfile
 from dataclasses import dataclass
 
-from hil.link.bridge import EXIT_USAGE, HELLO, MAGIC, PROTOCOL_VERSION, BridgeClient, BridgeConfig, Hello
-from hil.link.errors import BridgeDied, BridgeNotBuilt, FirmwareLoadError
+from hil.link.bridge import BridgeClient, BridgeConfig
 
 COUNT_ENTRY = struct.Struct("<IQQ")
 
@@ -34,28 +32,8 @@ class CountingBridge(BridgeClient):
     def __init__(self, config: BridgeConfig, addresses: list[int]):  # noqa: D107 - starts the process
         if not addresses:
             raise ValueError("CountingBridge needs at least one address; use BridgeClient otherwise")
-        self.config = config
-        bridge = config.bridge
-        if not bridge.is_file() or not os.access(bridge, os.X_OK):
-            raise BridgeNotBuilt(f"simavr bridge not found at {bridge}", "run make build first")
-        self._stderr = tempfile.TemporaryFile()
-        self._proc = subprocess.Popen(
-            [str(bridge), "--mcu", config.mcu, "--freq", str(config.freq), "--baud", str(config.baud),
-             "--count-calls", ",".join(f"0x{a:x}" for a in addresses), str(config.elf)],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr)
-        raw = self._proc.stdout.read(HELLO.size)
-        if len(raw) < HELLO.size:
-            code = self._proc.wait()
-            message = self.stderr_tail() or f"bridge exited with code {code} before its hello"
-            if "--count-calls" in message or "unexpected argument" in message:
-                message += " (rebuild the bridge: make build)"
-            raise (FirmwareLoadError if code == EXIT_USAGE else BridgeDied)(message)
-        magic, version, ramend, freq, baud, cpb = HELLO.unpack(raw)
-        if magic != MAGIC or version != PROTOCOL_VERSION:
-            self.close()
-            raise BridgeDied(f"{bridge} speaks {magic!r} v{version}, expected {MAGIC!r} v{PROTOCOL_VERSION}",
-                             "rebuild it with make build")
-        self.hello = Hello(version, ramend, freq, baud, cpb)
+        counting = ("--count-calls", ",".join(f"0x{a:x}" for a in addresses))
+        super().__init__(dataclasses.replace(config, extra_args=config.extra_args + counting))
 
     def call_counts(self) -> list[CallCount]:
         """Calls and cycles per counted address, cumulative since power-on."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from hil.bench.figures import HIGHER, Comparison, Figure
 from hil.summary import _fmt
 
@@ -22,7 +24,8 @@ def format_report(figures: list[Figure], float_ops: list[dict], meta: dict,
     by_key = {c.key: c for c in comparisons or []}
     width = max(len(f.label) for f in figures)
     lines = [f"hil bench{' --quick' if meta.get('quick') else ''}: {meta.get('git_revision')} on {meta.get('host')}, "
-             f"{meta.get('date')}"]
+             f"{meta.get('date')}, load average {meta.get('load_avg_1min')} on {os.cpu_count()} cores, "
+             f"best of {meta.get('repeat', 1)} for wall-timed figures"]
     for section, title in SECTIONS:
         rows = [f for f in figures if f.section == section]
         if not rows:

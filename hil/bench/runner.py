@@ -26,22 +26,23 @@ class BenchConfig:
     """What to measure and how long; ``quick`` shortens every part (for tests)."""
 
     quick: bool = False
-    session_s: float | None = None        # default 25 s (quick: 2 s)
-    reference_s: float | None = None      # default the full rect trajectory (quick: 10 s)
-    profile_periods: int | None = None    # default every period of the recorded session (quick: 100)
-    mcap_messages: int | None = None      # default 50000 (quick: 5000)
+    session_s: float | None = None        # default 25 s (quick: 1 s)
+    reference_s: float | None = None      # default the full rect trajectory (quick: 5 s)
+    profile_periods: int | None = None    # default every period of the recorded session (quick: 50)
+    mcap_messages: int | None = None      # default 50000 (quick: 2000)
     elf: Path = FIRMWARE_ELF
     baud: int = 500000
+    repeat: int = 1                       # wall-timed parts run this often; the best run is kept
     progress: Callable[[str], None] | None = None
 
     def resolved(self) -> "BenchConfig":
         q = self.quick
         return BenchConfig(
-            quick=q, session_s=self.session_s or (2.0 if q else 25.0),
-            reference_s=self.reference_s if self.reference_s is not None else (10.0 if q else None),
-            profile_periods=self.profile_periods if self.profile_periods is not None else (100 if q else None),
-            mcap_messages=self.mcap_messages or (5000 if q else 50000), elf=Path(self.elf), baud=self.baud,
-            progress=self.progress)
+            quick=q, session_s=self.session_s or (1.0 if q else 25.0),
+            reference_s=self.reference_s if self.reference_s is not None else (5.0 if q else None),
+            profile_periods=self.profile_periods if self.profile_periods is not None else (50 if q else None),
+            mcap_messages=self.mcap_messages or (2000 if q else 50000), elf=Path(self.elf), baud=self.baud,
+            repeat=max(1, self.repeat), progress=self.progress)
 
 
 @dataclass
@@ -67,6 +68,12 @@ class BenchResult:
         return out
 
 
+def best_of(n: int, measure_once: Callable[[], dict], key: str) -> dict:
+    """Run a wall-timed measurement n times and keep the run with the highest ``key`` (least disturbed)."""
+    runs = [measure_once() for _ in range(n)]
+    return max(runs, key=lambda r: r.get(key) or 0.0)
+
+
 def _step(cfg: BenchConfig, text: str) -> None:
     if cfg.progress is not None:
         cfg.progress(text)
@@ -85,18 +92,18 @@ def run_bench(config: BenchConfig) -> BenchResult:
         figs.append(Figure(key, label, value, unit, how, target, better, section))
 
     _step(cfg, "float64 reference closed loop")
-    ref = measure.reference_speed(cfg.reference_s)
+    ref = best_of(cfg.repeat, lambda: measure.reference_speed(cfg.reference_s), "reference_sim_speed")
     length = "full" if cfg.reference_s is None else "first"
     fig("reference_sim_speed", "float64 reference closed loop", ref["reference_sim_speed"], "sim s / wall s",
         f"plant.sim.run_closed_loop, rect AH2 at 100 Hz, {length} {ref['reference_sim_s']:.0f} s in "
         f"{ref['reference_wall_s']:.2f} s wall", 250.0, HIGHER, "speed")
 
     _step(cfg, f"simavr session, {cfg.session_s:g} s, no recording")
-    plain = measure.sim_session(cfg.session_s, None, cfg.elf, cfg.baud)
+    plain = best_of(cfg.repeat, lambda: measure.sim_session(cfg.session_s, None, cfg.elf, cfg.baud), "rtf")
     with tempfile.TemporaryDirectory(prefix="hil-bench-") as tmp:
         rec_path = Path(tmp) / "bench-session.mcap"
         _step(cfg, f"simavr session, {cfg.session_s:g} s, recording")
-        recorded = measure.sim_session(cfg.session_s, rec_path, cfg.elf, cfg.baud)
+        recorded = best_of(cfg.repeat, lambda: measure.sim_session(cfg.session_s, rec_path, cfg.elf, cfg.baud), "rtf")
         for key, flat, what in (("sim_session_rtf", plain, "no recording"),
                                 ("sim_session_rtf_recorded", recorded, "recording to MCAP")):
             fig(key, f"HIL session under simavr, {what}", flat["rtf"], "x real time",
@@ -105,16 +112,16 @@ def run_bench(config: BenchConfig) -> BenchResult:
         _step(cfg, "replaying the recording with soft-float calls counted")
         prof = profile_recording(rec_path, cfg.elf, cfg.profile_periods)
         _step(cfg, "reading the recording back")
-        read = measure.recording_read(rec_path)
+        read = best_of(cfg.repeat, lambda: measure.recording_read(rec_path), "replay_msgs_per_s")
         _step(cfg, "hil check on the recording")
-        check = measure.check_throughput(rec_path)
+        check = best_of(cfg.repeat, lambda: measure.check_throughput(rec_path), "check_msgs_per_s")
 
     _cycle_figures(fig, prof, recorded, notes)
     _memory_figures(fig, measure.elf_sizes(cfg.elf), recorded, prof)
     _link_figures(fig, prof, recorded, cfg.baud)
 
     _step(cfg, "MCAP write throughput")
-    mcap = measure.mcap_write(cfg.mcap_messages)
+    mcap = best_of(cfg.repeat, lambda: measure.mcap_write(cfg.mcap_messages), "mcap_write_msgs_per_s")
     fig("mcap_write_msgs_per_s", "MCAP write", mcap["mcap_write_msgs_per_s"], "msg/s",
         f"hil.record.bench.measure: {mcap['mcap_bench_messages']} small messages (raw 60 B + JSON), zstd",
         None, HIGHER, "recording")
@@ -135,11 +142,21 @@ def run_bench(config: BenchConfig) -> BenchResult:
     float_ops = [dict(op=c.name, calls_per_step=c.calls_per_step, measured_cycles_per_call=c.measured_cycles_per_call,
                       cost_cycles=c.cost_cycles, cost_source=c.cost_source, floor_cycles=c.floor_cycles)
                  for c in op_costs(prof.median_calls(), prof.median_op_cycles())]
-    meta = dict(quick=cfg.quick, session_s=cfg.session_s, reference_s=ref["reference_sim_s"],
+    meta = dict(quick=cfg.quick, repeat=cfg.repeat, load_avg_1min=_load_avg(), session_s=cfg.session_s, reference_s=ref["reference_sim_s"],
                 profile_periods=prof.periods, elf=str(cfg.elf), baud=cfg.baud, git_revision=git_revision(),
                 host=platform.node(), python=platform.python_version(), machine=platform.machine(),
                 date=time.strftime("%Y-%m-%dT%H:%M:%S%z"), bench_wall_s=time.perf_counter() - t_start)
     return BenchResult(figs, float_ops, meta, notes)
+
+
+def _load_avg() -> float | None:
+    """The machine's 1-minute load average at the end (wall figures drop when others share the CPU)."""
+    try:
+        import os
+
+        return round(os.getloadavg()[0], 2)
+    except (OSError, AttributeError):
+        return None
 
 
 def _cycle_figures(fig, prof: ReplayProfile, recorded: dict, notes: list[str]) -> None:

@@ -33,6 +33,7 @@ class BridgeConfig:
     mcu: str = "atmega2560"
     freq: int = 16_000_000
     baud: int = 500_000
+    extra_args: tuple[str, ...] = ()     # further bridge options, e.g. ("--count-calls", "0x1a2,0x3b4")
 
 
 @dataclass(frozen=True)
@@ -72,7 +73,7 @@ class BridgeClient:
         self._stderr = tempfile.TemporaryFile()
         self._proc = subprocess.Popen(
             [str(bridge), "--mcu", config.mcu, "--freq", str(config.freq),
-             "--baud", str(config.baud), str(config.elf)],
+             "--baud", str(config.baud), *config.extra_args, str(config.elf)],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr,
         )
         raw = self._proc.stdout.read(HELLO.size)

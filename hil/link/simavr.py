@@ -42,6 +42,7 @@ class SimavrLink(Link):
         elf = Path(elf_path)
         if not elf.exists():
             raise FirmwareLoadError(f"firmware ELF {elf} does not exist", "build it first (make)")
+        check_avr_elf(elf, mcu)
         self.config = BridgeConfig(elf=elf, bridge=Path(bridge) if bridge else BRIDGE_BINARY,
                                    mcu=mcu, freq=int(freq), baud=int(baud))
         self._client = BridgeClient(self.config)
@@ -131,6 +132,30 @@ class SimavrLink(Link):
     def stopped(self) -> bool:
         """True once the MCU crashed or halted; ``state`` says which."""
         return self.state in ("crashed", "done")
+
+
+EM_AVR = 83
+AVR_ARCH = {"atmega2560": 6, "atmega1280": 5, "atmega328p": 5, "atmega128": 5}   # e_flags & 0x7f (avr5, avr6)
+
+
+def check_avr_elf(elf: Path, mcu: str) -> None:
+    """FirmwareLoadError unless ``elf`` is an ELF for the AVR architecture of ``mcu`` (before simavr sees it)."""
+    try:
+        with open(elf, "rb") as fh:
+            head = fh.read(52)
+    except OSError as exc:
+        raise FirmwareLoadError(f"cannot read firmware {elf}: {exc.strerror}", "check the path and its permissions") from None
+    if len(head) < 52 or head[:4] != b"\x7fELF":
+        raise FirmwareLoadError(f"firmware {elf} is not an ELF file", "pass the .elf the AVR build made (build/avr/mecanum_hil.elf)")
+    machine = int.from_bytes(head[18:20], "little")
+    if machine != EM_AVR:
+        raise FirmwareLoadError(f"firmware {elf} is an ELF for another processor (e_machine {machine}), not AVR",
+                                "pass the AVR build (build/avr/mecanum_hil.elf, made by 'make')")
+    want = AVR_ARCH.get(mcu)
+    arch = int.from_bytes(head[36:40], "little") & 0x7F
+    if want is not None and arch != want:
+        raise FirmwareLoadError(f"firmware {elf} is built for AVR architecture avr{arch}, not avr{want} ({mcu})",
+                                f"rebuild it with -mmcu={mcu} ('make' does)")
 
 
 STACK_PAINT = 0xA5

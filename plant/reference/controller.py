@@ -7,6 +7,9 @@ from typing import NamedTuple, Sequence
 from ..params import ControllerParams
 from ..sensors import wrap_pi
 
+remainder = math.remainder
+_PI, _NEG_PI, _TWO_PI = math.pi, -math.pi, 2.0 * math.pi
+
 
 class ControlOutput(NamedTuple):
     """tau_bar (generalized force), s (sliding variable), Omega (3x3 rows) and the updated Lambda_hat."""
@@ -38,20 +41,34 @@ def errors(p, v, pr, vr, ar, k: float):
 
 def tau_bar(p, v, pr, vr, ar, lambda_hat: Sequence[float], params: ControllerParams) -> ControlOutput:
     """tau_bar = G0 a_ref + Omega Lambda_hat - s / beta^2, then (AH2) Lambda_hat += dt (-Gamma^-1 Omega^T s)."""
-    _, _, s, v_ref, a_ref = errors(p, v, pr, vr, ar, params.PD_RATIO)
-    om = regressor(p, v, v_ref, a_ref)
+    # errors() and regressor() inlined (same operations in the same order; the tests check they agree)
+    k = params.PD_RATIO
+    pe0, pe1 = p[0] - pr[0], p[1] - pr[1]
+    pe2 = remainder(p[2] - pr[2], _TWO_PI)
+    if pe2 == _NEG_PI:
+        pe2 = _PI
+    ve0, ve1, ve2 = v[0] - vr[0], v[1] - vr[1], v[2] - vr[2]
+    s0, s1, s2 = ve0 + k * pe0, ve1 + k * pe1, ve2 + k * pe2
+    vref2 = vr[2] - k * pe2
+    a0, a1, a2 = ar[0] - k * ve0, ar[1] - k * ve1, ar[2] - k * ve2
+    th = p[2]
+    sn, cs = math.sin(th), math.cos(th)
+    w = v[2]
+    spc, cms = sn + cs, cs - sn
+    o01 = -spc * a2 - w * cms * vref2
+    o11 = cms * a2 - w * spc * vref2
+    o21 = -spc * a0 + cms * a1
     m0, j0 = params.M0, params.J0
     kb = 1.0 / params.BETA ** 2
     l0, l1, l2 = lambda_hat
-    o0, o1, o2 = om
-    tb = (m0 * a_ref[0] + o0[0] * l0 + o0[1] * l1 - kb * s[0],
-          m0 * a_ref[1] + o1[0] * l0 + o1[1] * l1 - kb * s[1],
-          j0 * a_ref[2] + o2[1] * l1 + o2[2] * l2 - kb * s[2])
+    tb = (m0 * a0 + a0 * l0 + o01 * l1 - kb * s0,
+          m0 * a1 + a1 * l0 + o11 * l1 - kb * s1,
+          j0 * a2 + o21 * l1 + a2 * l2 - kb * s2)
     if params.CTRL_MODE == 1:
         dt = 1.0 / params.CTRL_RATE
-        lam = (l0 - dt * (o0[0] * s[0] + o1[0] * s[1]) / params.GAMMA_1,
-               l1 - dt * (o0[1] * s[0] + o1[1] * s[1] + o2[1] * s[2]) / params.GAMMA_2,
-               l2 - dt * (o2[2] * s[2]) / params.GAMMA_3)
+        lam = (l0 - dt * (a0 * s0 + a1 * s1) / params.GAMMA_1,
+               l1 - dt * (o01 * s0 + o11 * s1 + o21 * s2) / params.GAMMA_2,
+               l2 - dt * (a2 * s2) / params.GAMMA_3)
     else:
         lam = params.lam0
-    return ControlOutput(tb, s, om, lam)
+    return ControlOutput(tb, (s0, s1, s2), ((a0, o01, 0.0), (a1, o11, 0.0), (0.0, o21, a2)), lam)

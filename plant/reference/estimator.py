@@ -2,19 +2,20 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
-from typing import Mapping, Sequence
+from typing import Mapping, NamedTuple, Sequence
 
 from ..params import ControllerParams
 from ..sensors import wrap_pi
 
+remainder = math.remainder
+_PI, _NEG_PI, _TWO_PI = math.pi, -math.pi, 2.0 * math.pi
+_I32_LO, _I32_HI = -(1 << 31), (1 << 31) - 1
 J1 = (-1.0, 1.0, 1.0, -1.0)
 J2 = (-1.0, 1.0, -1.0, 1.0)
 
 
-@dataclass(frozen=True)
-class EstimatorState:
-    """Pose (theta unwrapped), world velocity, last encoder counts, and the first-frame flag."""
+class EstimatorState(NamedTuple):
+    """Pose (theta unwrapped), world velocity, last encoder counts, and the first-frame flag (immutable)."""
 
     pos: tuple = (0.0, 0.0, 0.0)
     vel: tuple = (0.0, 0.0, 0.0)
@@ -29,7 +30,7 @@ def reset(pose: Sequence[float]) -> EstimatorState:
 
 def rebaseline(state: EstimatorState) -> EstimatorState:
     """After a link loss: keep the pose, take a new encoder baseline on the next frame."""
-    return replace(state, vel=(0.0, 0.0, 0.0), first=True)
+    return state._replace(vel=(0.0, 0.0, 0.0), first=True)
 
 
 def _int32_diff(a: int, b: int) -> int:
@@ -43,25 +44,33 @@ def update(state: EstimatorState, frame: Mapping, params: ControllerParams) -> E
     dt = 1.0 / params.CTRL_RATE
     x, y, th_prev = state.pos
     heading = frame["heading"] * c.HEADING_RAD_PER_LSB
-    th = th_prev + wrap_pi(heading - wrap_pi(th_prev))
+    # wrap_pi twice, inlined: remainder to [-pi, pi], then -pi -> pi
+    wp = remainder(th_prev, _TWO_PI)
+    if wp == _NEG_PI:
+        wp = _PI
+    dh = remainder(heading - wp, _TWO_PI)
+    if dh == _NEG_PI:
+        dh = _PI
+    th = th_prev + dh
     e = frame["enc"]
-    enc = (int(e[0]), int(e[1]), int(e[2]), int(e[3]))
+    e0, e1, e2, e3 = int(e[0]), int(e[1]), int(e[2]), int(e[3])
+    enc = (e0, e1, e2, e3)
     if state.first:
-        return EstimatorState(pos=(x, y, th), vel=(0.0, 0.0, 0.0), enc_prev=enc, first=False)
+        return EstimatorState((x, y, th), (0.0, 0.0, 0.0), enc, False)
     omega_gyro = frame["gyro_z"] / c.GYRO_LSB_PER_DPS * math.pi / 180.0
     k = 2.0 * math.pi / params.ENC_CPR / dt
-    ep = state.enc_prev
-    d = [enc[0] - ep[0], enc[1] - ep[1], enc[2] - ep[2], enc[3] - ep[3]]
-    if max(d) >= (1 << 31) or min(d) < -(1 << 31):
-        d = [_int32_diff(enc[i], ep[i]) for i in range(4)]
-    w0, w1, w2, w3 = d[0] * k, d[1] * k, d[2] * k, d[3] * k
+    p0, p1, p2, p3 = state.enc_prev
+    d0, d1, d2, d3 = e0 - p0, e1 - p1, e2 - p2, e3 - p3
+    if not (_I32_LO <= d0 <= _I32_HI and _I32_LO <= d1 <= _I32_HI and _I32_LO <= d2 <= _I32_HI and _I32_LO <= d3 <= _I32_HI):
+        d0, d1, d2, d3 = _int32_diff(e0, p0), _int32_diff(e1, p1), _int32_diff(e2, p2), _int32_diff(e3, p3)
+    w0, w1, w2, w3 = d0 * k, d1 * k, d2 * k, d3 * k
     r = params.R_WHEEL
     vb0 = r * (w0 + w1 + w2 + w3) / 4.0
     vb1 = r * (-w0 + w1 + w2 - w3) / 4.0
     th_mid = th_prev + 0.5 * (th - th_prev)
     cs, sn = math.cos(th_mid), math.sin(th_mid)
-    v = (cs * vb0 - sn * vb1, sn * vb0 + cs * vb1, omega_gyro)
-    return EstimatorState(pos=(x + v[0] * dt, y + v[1] * dt, th), vel=v, enc_prev=enc, first=False)
+    v0, v1 = cs * vb0 - sn * vb1, sn * vb0 + cs * vb1
+    return EstimatorState((x + v0 * dt, y + v1 * dt, th), (v0, v1, omega_gyro), enc, False)
 
 
 def body_rate_from_wheels(w: Sequence[float], params: ControllerParams) -> float:

@@ -28,15 +28,14 @@ def apply(tb: Sequence[float], theta: float, range_mm: Optional[Sequence[int]], 
     if age_s is None or age_s > params.RANGE_TIMEOUT:
         return GuardOutput(tuple(tb), False, True)
     c = params.constants
+    lo, no_echo, dist = c.RANGE_MIN_MM, c.RANGE_NO_ECHO, params.GUARD_DIST
+    near = [i for i, mm in enumerate(range_mm) if lo <= mm < no_echo and mm / 1000.0 < dist]
+    if not near:
+        return GuardOutput((float(tb[0]), float(tb[1]), float(tb[2])), False, False)
     f0, f1 = float(tb[0]), float(tb[1])
     cs, sn = math.cos(theta), math.sin(theta)
-    acted = False
-    for i, mm in enumerate(range_mm):
-        if not (c.RANGE_MIN_MM <= mm < c.RANGE_NO_ECHO):
-            continue
-        d = mm / 1000.0
-        if d >= params.GUARD_DIST:
-            continue
+    for i in near:
+        d = range_mm[i] / 1000.0
         b = c.RANGER_BEARING[i]
         cb, sb = math.cos(b), math.sin(b)
         u0, u1 = cs * cb - sn * sb, sn * cb + cs * sb
@@ -44,8 +43,7 @@ def apply(tb: Sequence[float], theta: float, range_mm: Optional[Sequence[int]], 
         if push > 0.0:
             f0 -= push * u0
             f1 -= push * u1
-        k = params.GUARD_GAIN * (params.GUARD_DIST - d)
+        k = params.GUARD_GAIN * (dist - d)
         f0 -= k * u0
         f1 -= k * u1
-        acted = True
-    return GuardOutput((f0, f1, float(tb[2])), acted, False)
+    return GuardOutput((f0, f1, float(tb[2])), True, False)

@@ -1,5 +1,5 @@
 /* ATmega2560 board on bare avr-libc: USART0 with interrupt-driven rings, Timer1 as the
- * 32-bit cycle counter, idle sleep between interrupts, stack painting. */
+ * 32-bit cycle counter, idle sleep until there is work for the app, stack painting. */
 #include <avr/interrupt.h>
 #include <avr/io.h>
 #include <avr/sleep.h>
@@ -20,6 +20,15 @@ static volatile uint8_t rx_head, rx_tail;
 static volatile uint8_t tx_buf[TX_RING];
 static volatile uint8_t tx_head, tx_tail;
 static volatile uint32_t timer1_overflows;
+/* set by an ISR when the app has work: an RX burst ended, the RX ring is half full, the TX
+ * ring drained, or a Timer1 overflow (the app's timers); board_idle sleeps until then, so
+ * the app does not run once per received or sent byte */
+static volatile uint8_t wake_app;
+
+/* the RX line counts as idle (burst over) after three byte times without a byte
+ * (11 bits a byte: simavr adds a parity bit; a real UART sends 10) */
+static const uint16_t RX_GAP_CYCLES = (uint16_t)(3UL * 11UL * F_CPU / (BAUD));
+static const uint8_t RX_WAKE_FILL = 128;
 
 static const uint8_t STACK_PAINT = 0xA5;
 extern uint8_t __heap_start; /* end of .bss (linker) */
@@ -42,19 +51,35 @@ ISR(USART0_RX_vect)
         rx_buf[rx_head] = c;
         rx_head = next;
     }
+    /* re-arm the line-idle timeout: compare A fires RX_GAP_CYCLES after the last byte */
+    OCR1A = (uint16_t)(TCNT1 + RX_GAP_CYCLES);
+    TIFR1 = _BV(OCF1A);
+    TIMSK1 |= _BV(OCIE1A);
+    if ((uint8_t)(next - rx_tail) >= RX_WAKE_FILL) wake_app = 1;
+}
+
+ISR(TIMER1_COMPA_vect)
+{
+    TIMSK1 &= (uint8_t)~_BV(OCIE1A); /* one shot per burst */
+    wake_app = 1;
 }
 
 ISR(USART0_UDRE_vect)
 {
     if (tx_head == tx_tail) {
         UCSR0B &= (uint8_t)~_BV(UDRIE0);
+        wake_app = 1; /* room again: a waiting PARAM_VALUE list can go on */
         return;
     }
     UDR0 = tx_buf[tx_tail];
     tx_tail = (uint8_t)(tx_tail + 1);
 }
 
-ISR(TIMER1_OVF_vect) { ++timer1_overflows; }
+ISR(TIMER1_OVF_vect)
+{
+    ++timer1_overflows;
+    wake_app = 1;
+}
 
 static void paint_stack(void)
 {
@@ -144,13 +169,17 @@ void board_motor_out(const float torque[4])
 
 void board_idle(void)
 {
+    /* sleep through single RX/TX byte interrupts; return when an ISR flagged work (RX burst
+     * over or ring half full, TX ring drained, Timer1 overflow every 4.096 ms) */
     cli();
-    if (rx_head == rx_tail) {
+    while (!wake_app) {
         sleep_enable();
-        sei();
-        sleep_cpu(); /* wakes on RX, TX-empty or the Timer1 overflow (every 4.096 ms) */
+        sei(); /* sei's one-instruction delay: no interrupt slips in before the sleep */
+        sleep_cpu();
         sleep_disable();
+        cli();
     }
+    wake_app = 0;
     sei();
 }
 

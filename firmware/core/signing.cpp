@@ -1,0 +1,84 @@
+/* Signature check with the generated C's SHA-256 (mavlink_sha256_*): the same digest as
+ * mavlink_signature_check, but with the key read from flash and a small stream table, so a
+ * build without a key pays nothing. About 345k cycles (21 ms) per frame on the AVR: only for
+ * the rare PARAM_SET / HIL_RESET, never at control rate. */
+#include "signing.h"
+#include "rom.h"
+#include "signing_key.h"
+
+#if MH_SIGNING_KEY_PRESENT
+static const uint8_t SIGNING_KEY[32] MH_ROM = MH_SIGNING_KEY_BYTES;
+#endif
+
+/** New streams may start at most this far (10 us units) behind the newest timestamp: 60 s. */
+static const uint64_t NEW_STREAM_WINDOW = 60ULL * 100000ULL;
+
+static uint64_t ts48(const uint8_t b[6])
+{
+    uint64_t t = 0;
+    for (int8_t i = 5; i >= 0; --i) t = (t << 8) | b[i];
+    return t;
+}
+
+void signing_init(Signing &s) { memset(&s, 0, sizeof s); }
+
+uint8_t signing_enabled(void) { return MH_SIGNING_KEY_PRESENT ? 1 : 0; }
+
+uint8_t signing_required(uint32_t msgid)
+{
+    return MH_REQUIRE_SIGNED && (msgid == MAVLINK_MSG_ID_PARAM_SET || msgid == MAVLINK_MSG_ID_HIL_RESET);
+}
+
+#if MH_SIGNING_KEY_PRESENT
+/** The 48-bit signature the key gives this frame's header, payload, CRC, link id and timestamp. */
+static void expected_signature(const mavlink_message_t &msg, uint8_t out[6])
+{
+    uint8_t key[32];
+    rom_copy(key, SIGNING_KEY, sizeof key);
+    mavlink_sha256_ctx ctx;
+    mavlink_sha256_init(&ctx);
+    mavlink_sha256_update(&ctx, key, sizeof key);
+    memset(key, 0, sizeof key);
+    mavlink_sha256_update(&ctx, &msg.magic, MAVLINK_NUM_HEADER_BYTES);
+    mavlink_sha256_update(&ctx, _MAV_PAYLOAD(&msg), msg.len);
+    mavlink_sha256_update(&ctx, msg.ck, 2);
+    mavlink_sha256_update(&ctx, msg.signature, 7);
+    mavlink_sha256_final_48(&ctx, out);
+}
+#endif
+
+SigningResult signing_check(Signing &s, const mavlink_message_t &msg)
+{
+#if !MH_SIGNING_KEY_PRESENT
+    (void)s;
+    (void)msg;
+    return SIGNING_NO_KEY;
+#else
+    uint8_t sig[6];
+    expected_signature(msg, sig);
+    uint8_t diff = 0; /* constant time: no early exit on the first wrong byte */
+    for (uint8_t i = 0; i < 6; ++i) diff |= (uint8_t)(sig[i] ^ msg.signature[7 + i]);
+    if (diff != 0) return SIGNING_BAD;
+
+    const uint8_t link_id = msg.signature[0];
+    const uint8_t *stamp = msg.signature + 1;
+    const uint64_t t = ts48(stamp);
+    uint8_t i = 0;
+    while (i < s.streams && !(s.stream[i].link_id == link_id && s.stream[i].sysid == msg.sysid &&
+                              s.stream[i].compid == msg.compid))
+        ++i;
+    if (i == s.streams) {
+        if (s.streams >= MH_SIGNING_STREAMS) return SIGNING_NO_STREAM;
+        if (t + NEW_STREAM_WINDOW < ts48(s.newest)) return SIGNING_OLD;
+        s.stream[i].link_id = link_id;
+        s.stream[i].sysid = msg.sysid;
+        s.stream[i].compid = msg.compid;
+        ++s.streams;
+    } else if (t <= ts48(s.stream[i].timestamp)) {
+        return SIGNING_REPLAY;
+    }
+    memcpy(s.stream[i].timestamp, stamp, 6);
+    if (t > ts48(s.newest)) memcpy(s.newest, stamp, 6);
+    return SIGNING_OK;
+#endif
+}
