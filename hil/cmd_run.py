@@ -48,6 +48,9 @@ def add_session_arguments(p: argparse.ArgumentParser) -> None:
                       help="advance the plant only when the command arrived (default for sim and host)")
     p.add_argument("--timeout", type=positive_float, default=5.0, help="longest wait for any reply, s (default 5)")
     p.add_argument("--no-reset", action="store_true", help="boards: do not pulse DTR on open")
+    p.add_argument("--signing-key", type=Path, default=None, metavar="FILE",
+                   help="MAVLink 2 sign parameter and mode changes with this 32-byte key "
+                        "(python -m hil.signing keygen FILE; the board must be built with it)")
     p.add_argument("--fault", action="append", default=[], metavar="SPEC",
                    help="inject a fault, seeded by --seed (repeatable; 'hil run --fault help' lists them), "
                         "e.g. corrupt=1e-3, drop=0.01, jitter=2ms, stall=500ms@10s, reset@5s")
@@ -60,7 +63,7 @@ def config_from_args(args) -> SessionConfig:
         variation=args.variation, rate_hz=args.rate, baud=args.baud, duration_s=args.duration, seed=args.seed,
         record=getattr(args, "record", None), realtime=args.realtime, elf=args.firmware,
         host_binary=args.host_binary, params=parse_assignments(args.param, table), timeout_s=args.timeout, handshake_timeout_s=args.timeout,
-        reset_on_open=not args.no_reset, faults=list(args.fault))
+        reset_on_open=not args.no_reset, faults=list(args.fault), signing_key=args.signing_key)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -26,6 +26,7 @@ class LinkCounters:
     crc_errors: int = 0
     rejected: int = 0
     seq_gaps: int = 0
+    duplicates: int = 0
 
 
 class FrameEncoder:
@@ -78,6 +79,7 @@ class FrameDecoder:
 
     def __init__(self) -> None:
         self.mav = dialect.codec(RIG_SYSTEM_ID, RIG_COMPONENT_ID)
+        self._unknown = dialect.load().MAVLink_unknown
         self.counters = LinkCounters()
         self._last_seq: int | None = None
 
@@ -93,9 +95,15 @@ class FrameDecoder:
                 else:
                     self.counters.rejected += 1
                 continue
+            if isinstance(msg, self._unknown):   # an id outside the dialect: its CRC cannot be checked
+                self.counters.rejected += 1
+                continue
             seq = msg.get_seq()
             if self._last_seq is not None:
-                self.counters.seq_gaps += (seq - self._last_seq - 1) % 256
+                if seq == self._last_seq:
+                    self.counters.duplicates += 1
+                else:
+                    self.counters.seq_gaps += (seq - self._last_seq - 1) % 256
             self._last_seq = seq
             self.counters.frames += 1
             out.append(msg)

@@ -55,6 +55,7 @@ class SessionConfig:
     reset_on_open: bool = True           # boards: pulse DTR and wait for the bootloader
     boot_delay_s: float = 2.0
     faults: list[str] = field(default_factory=list)   # fault specs, see hil.faults (e.g. "corrupt=1e-3")
+    signing_key: Path | None = None      # sign PARAM_SET / HIL_RESET (MAVLink 2) with this key file
 
     def validate(self, table: ParamTable) -> None:
         """Reject unknown names and out-of-range numbers with a message that says what to do."""
@@ -150,7 +151,12 @@ class Session:
         self.table = ParamTable.load()
         config.validate(self.table)
         self.progress = progress
-        self.encoder = FrameEncoder()
+        if config.signing_key is not None:
+            from .signing import SignedFrameEncoder, load_key
+
+            self.encoder = SignedFrameEncoder(load_key(config.signing_key))
+        else:
+            self.encoder = FrameEncoder()
         self.decoder = FrameDecoder()
         self.events: list[str] = []
         self.steps: list[StepRecord] = []
@@ -161,6 +167,7 @@ class Session:
         self.link = None
         self._pending: list = []      # decoded messages not consumed yet, with their link time
         self._t0_ns = 0
+        self._heard_bytes, self._heard_ns = -1, 0   # last time anything came from the firmware
         self.faults = None
         if config.faults:
             from .faults import FaultPlan
@@ -326,7 +333,13 @@ class Session:
             pid = m.param_id.decode() if isinstance(m.param_id, bytes) else m.param_id
             return pid.rstrip("\x00") == name
 
-        _, ack = self._wait_for(is_ack, self.cfg.timeout_s, f"PARAM_VALUE acknowledging {name}")
+        try:
+            _, ack = self._wait_for(is_ack, self.cfg.timeout_s, f"PARAM_VALUE acknowledging {name}")
+        except LinkTimeout as exc:
+            if self.cfg.signing_key is not None:
+                raise
+            raise LinkTimeout(exc.problem, "a board built to require signed changes ignores unsigned ones: "
+                                           "pass --signing-key FILE with its key") from None
         if ack.param_index == PARAM_REJECTED_INDEX or abs(ack.param_value - float(value)) > 1e-6 * max(1.0, abs(value)):
             raise ConfigError(f"the firmware rejected {name}={value} (it keeps {ack.param_value:g})",
                               f"give a value in [{self.table[name].min:g}, {self.table[name].max:g}]")
@@ -444,6 +457,8 @@ class Session:
     def _await_actuator(self, seq: int, t_k: int, dt_ns: int, realtime: bool):
         """Wait for the HIL_ACTUATOR answering frame ``seq``: (arrival ns, msg) or (None, None)."""
         cfg = self.cfg
+        if self.link.lockstep and self.faults is not None:
+            return self._await_actuator_lossy(seq, t_k, dt_ns)
         if self.link.lockstep:
             horizon = t_k + dt_ns
             limit = t_k + int(cfg.timeout_s * 1e9)
@@ -469,6 +484,38 @@ class Session:
                 raise LinkTimeout(f"no HIL_ACTUATOR for sensor frame seq {seq} within {cfg.timeout_s:g} s",
                                   self._silence_hint())
             self._ingest(self.link.poll(min(left, 0.05)))
+
+    def _await_actuator_lossy(self, seq: int, t_k: int, dt_ns: int):
+        """Lockstep on a faulty link: the plant keeps its fixed schedule, as a board in real time does.
+
+        The reply to ``seq`` counts if it arrives before the next control instant; a LINK_LOSS
+        HIL_ACTUATOR meanwhile is the reply (the motors are at zero); otherwise the reply is lost,
+        (None, None), and the plant holds the last torques. Only total silence from the firmware
+        for ``timeout_s`` ends the session.
+        """
+        horizon = t_k + dt_ns
+        while True:
+            hit = self._take_actuator(seq) or self._take_link_loss()
+            if hit is not None:
+                return hit
+            now = self._link_now()
+            heard = self.decoder.counters.bytes
+            if heard != self._heard_bytes:
+                self._heard_bytes, self._heard_ns = heard, now
+            elif now - self._heard_ns >= int(self.cfg.timeout_s * 1e9):
+                raise LinkTimeout(f"nothing from the firmware for {self.cfg.timeout_s:g} s of emulated time "
+                                  f"on {self.cfg.target}", self._silence_hint())
+            if now >= horizon:
+                return None, None
+            self._ingest(self.link.advance_to(horizon))
+
+    def _take_link_loss(self):
+        for i, (t_ns, msg) in enumerate(self._pending):
+            if msg.get_type() == "HIL_ACTUATOR" and msg.status & STATUS_LINK_LOSS:
+                del self._pending[: i + 1]
+                self._log(3, f"firmware reports link loss at frame seq {msg.frame_seq}: zero torques")
+                return t_ns, msg
+        return None
 
     def _take_actuator(self, seq: int):
         for i, (t_ns, msg) in enumerate(self._pending):

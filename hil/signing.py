@@ -18,6 +18,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from .errors import ConfigError
 from .protocol import FrameEncoder
 
 KEY_LEN = 32
@@ -27,7 +28,7 @@ MAVLINK_EPOCH_UNIX_S = 1420070400
 KEYGEN_HINT = "make one with 'python -m hil.signing keygen FILE' (32 random bytes, mode 0600)"
 
 
-class SigningKeyError(ValueError):
+class SigningKeyError(ConfigError, ValueError):
     """The signing key file is missing, of the wrong length, or readable by others."""
 
 
@@ -83,17 +84,18 @@ class MessageSigner:
             raise SigningKeyError(f"link id {self.link_id} is out of range; give 0..255")
 
     def pack(self, msg, mav) -> bytes:
-        """msg packed and signed with mav's sequence and system ids; mav signs nothing after."""
+        """msg packed and signed with mav's sequence and system ids. mav's signing state is put
+        back afterwards (a codec holding a key would also drop every unsigned frame it parses),
+        except its timestamp, which only grows."""
         sig = mav.signing
-        sig.secret_key = self.key
-        sig.link_id = self.link_id
+        saved = (sig.secret_key, sig.link_id, sig.sign_outgoing)
+        sig.secret_key, sig.link_id, sig.sign_outgoing = self.key, self.link_id, True
         # timestamps must grow: wall clock, but never behind the last one used
         sig.timestamp = max(sig.timestamp, signing_timestamp())
-        sig.sign_outgoing = True
         try:
             return msg.pack(mav)
         finally:
-            sig.sign_outgoing = False
+            sig.secret_key, sig.link_id, sig.sign_outgoing = saved
 
 
 class SignedFrameEncoder(FrameEncoder):

@@ -167,8 +167,8 @@ def accel_numpy(p: Sequence[float], pdot: Sequence[float], tau: Sequence[float],
     return np.linalg.solve(G(p, params), rhs)
 
 
-def rk4_period_reference(s: Sequence[float], tau: Sequence[float], k: PlantCoeffs, h: float, n: int) -> list[float]:
-    """n classical RK4 steps of size h on the state s = [x, y, th, vx, vy, w, psi0..3] with taus (N) held;
+def rk4_period_reference(s: Sequence[float], tau: Sequence[float], k: PlantCoeffs, h: float, n: int) -> tuple:
+    """n classical RK4 steps of size h on the state s = (x, y, th, vx, vy, w, psi0..3) with taus (N) held;
     written with `derivs` calls. The readable reference of `rk4_period` (which must equal it bit for bit)."""
     t0, t1, t2, t3 = tau
     x, y, th, vx, vy, w, q0, q1, q2, q3 = s
@@ -191,10 +191,10 @@ def rk4_period_reference(s: Sequence[float], tau: Sequence[float], k: PlantCoeff
         vx += h6 * (a1x + 2.0 * (a2x + a3x) + a4x)
         vy += h6 * (a1y + 2.0 * (a2y + a3y) + a4y)
         w += h6 * (a1w + 2.0 * (a2w + a3w) + a4w)
-    return [x, y, th, vx, vy, w, q0, q1, q2, q3]
+    return (x, y, th, vx, vy, w, q0, q1, q2, q3)
 
 
-def rk4_period(s: Sequence[float], tau: Sequence[float], k: PlantCoeffs, h: float, n: int) -> list[float]:
+def rk4_period(s: Sequence[float], tau: Sequence[float], k: PlantCoeffs, h: float, n: int) -> tuple:
     """Hot path: `rk4_period_reference` with `derivs` inlined in each of the four stages (no calls, no
     tuples), the same floating-point operations in the same order, so the result is identical bit for bit."""
     if not k.fric > 0.0:
@@ -336,4 +336,4 @@ def rk4_period(s: Sequence[float], tau: Sequence[float], k: PlantCoeffs, h: floa
         vx += h6 * (a1x + 2.0 * (a2x + a3x) + a4x)
         vy += h6 * (a1y + 2.0 * (a2y + a3y) + a4y)
         w += h6 * (a1w + 2.0 * (a2w + a3w) + a4w)
-    return [x, y, th, vx, vy, w, q0, q1, q2, q3]
+    return (x, y, th, vx, vy, w, q0, q1, q2, q3)

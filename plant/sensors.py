@@ -194,8 +194,15 @@ class SensorSuite:
 
     def ranges(self, pose: Sequence[float], arena: Optional[Sequence[float]]) -> list[int]:
         """The six range_mm values at a pose."""
-        d = ranger_distances(pose, arena, self.constants)
+        c = self.constants
+        if arena is None:            # nothing in any cone: all no echo (the noise is still drawn, same stream)
+            n = len(c.RANGER_X)
+            if self.config.noise:
+                self.rng.standard_normal(n)
+            return [int(c.RANGE_NO_ECHO)] * n
+        d = ranger_distances(pose, arena, c)
         if self.config.noise:
-            e = self.rng.standard_normal(len(d))
-            d = [x + self.config.range_noise_m * ei if math.isfinite(x) else x for x, ei in zip(d, e)]
-        return [encode_range(x, self.constants) for x in d]
+            e = self.rng.standard_normal(len(d)).tolist()
+            sigma = self.config.range_noise_m
+            d = [x + sigma * ei if math.isfinite(x) else x for x, ei in zip(d, e)]
+        return [encode_range(x, c) for x in d]

@@ -44,23 +44,37 @@ def run_closed_loop(cfg: WorldConfig, controller_params: ControllerParams) -> Si
     pipe = Pipeline(params)
     pipe.reset(world.initial_pose())
     n = world.n_steps
-    rows: list = []          # per step: t, pose(3), ref(3), est(3), torque(4), lambda_hat(3), true lambda(3), status
-    append = rows.append
-    for _ in range(n):
-        rng = world.ranges_due()
+    # per step: t, true state, ref pose, est pose, torque, lambda_hat, true lambda, status (one list each:
+    # appending references to immutable per-step objects is the cheapest record; arrays are built at the end)
+    ts, states, refs, ests, torques, lams, true_lams, statuses = [], [], [], [], [], [], [], []
+    ranges_due, sensor_frame, advance = world.ranges_due, world.sensor_frame, world.advance
+    step, set_ranges = pipe.step_torque, pipe.set_ranges
+    dt = world.dt
+    params_obj, true_lam = None, None
+    for k in range(n):
+        rng = ranges_due()
         if rng is not None:
-            pipe.set_ranges(rng["time_us"], rng["range_mm"])
-        frame = world.sensor_frame()
-        out = pipe.step(frame)
-        s = world._s
-        append((world.time_s, s[0], s[1], s[2], *frame["ref_pos"], *out.est_pos, *out.torque, *out.lambda_hat,
-                *world._params.lam, out.status))
-        world.advance(out.torque)
-    a = np.array(rows, dtype=float).reshape(n, 21)
-    pose, ref = a[:, 1:4], a[:, 4:7]
+            set_ranges(rng["time_us"], rng["range_mm"])
+        frame = sensor_frame()
+        torque, status = step(frame)
+        ts.append(k * dt)
+        states.append(world._s)
+        refs.append(frame["ref_pos"])
+        ests.append(pipe.est.pos)
+        torques.append(torque)
+        lams.append(pipe.lambda_hat)
+        if world._params is not params_obj:
+            params_obj = world._params
+            true_lam = params_obj.lam
+        true_lams.append(true_lam)
+        statuses.append(status)
+        advance(torque)
+    pose = np.array(states, dtype=float).reshape(n, 10)[:, 0:3]
+    ref = np.array(refs, dtype=float).reshape(n, 3)
     err = pose - ref
     err[:, 2] = np.remainder(err[:, 2] + math.pi, 2 * math.pi) - math.pi
     metrics = world.metrics()
     metrics["wall_s"] = time.perf_counter() - wall0
-    return SimResult(cfg, metrics, a[:, 0], pose, ref, a[:, 7:10], a[:, 10:14], a[:, 14:17], a[:, 17:20], err,
-                     a[:, 20].astype(np.uint8))
+    return SimResult(cfg, metrics, np.array(ts, dtype=float), pose, ref, np.array(ests, dtype=float).reshape(n, 3),
+                     np.array(torques, dtype=float).reshape(n, 4), np.array(lams, dtype=float).reshape(n, 3),
+                     np.array(true_lams, dtype=float).reshape(n, 3), err, np.array(statuses, dtype=np.uint8))

@@ -84,7 +84,7 @@ class World:
     def reset(self) -> None:
         """Back to t = 0 at the start pose, at rest; new sensor realisation from the seed; metrics cleared."""
         x, y, th = self.trajectory.start_pose
-        self._s = [x, y, th, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        self._s = (x, y, th, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         self._k = 0
         self._torque = (0.0, 0.0, 0.0, 0.0)
         self._params = self.uncertainty.true_params(0.0)

@@ -1,7 +1,7 @@
 """Whole sessions under injected faults: the real AVR firmware under simavr, in lockstep.
 
 Figures are printed (run with -s to see them); the assertions are what counts. Sessions that
-lose replies run as ``LossTolerantSession`` (the lockstep wait proposed for hil/session.py).
+lose replies keep the plant on its fixed schedule (Session._await_actuator_lossy).
 """
 
 from __future__ import annotations
@@ -12,7 +12,6 @@ import sys
 import pytest
 
 from hil.errors import LinkTimeout
-from hil.faults import LossTolerantSession
 from hil.protocol import FrameDecoder
 from hil.record import open_recording
 from hil.session import STATUS_LINK_LOSS, Session, SessionConfig
@@ -22,7 +21,7 @@ from conftest import ROOT
 DT_NS = 10_000_000
 
 
-def run(tmp_path, name, cls=LossTolerantSession, **kw):
+def run(tmp_path, name, cls=Session, **kw):
     kw.setdefault("target", "sim")
     kw.setdefault("scenario", "rect")
     kw.setdefault("seed", 3)
@@ -111,11 +110,11 @@ def test_stall_zeroes_torques_within_three_periods_and_control_resumes(tmp_path,
     assert max(b - a for a, b in zip(sent, sent[1:])) <= DT_NS + 1_000     # emulated time kept its pace
 
 
-def test_stall_with_the_current_session_wait_never_hangs(tmp_path, avr_elf):
-    # hil/session.py's own lockstep wait: a reply lost in the stall ends the session (LinkTimeout, exit 2)
+def test_a_stall_longer_than_the_timeout_ends_the_session_never_hangs(tmp_path, avr_elf):
+    # a 500 ms stall of the wire against a 0.3 s timeout: the session ends with LinkTimeout (exit 2)
     cfg = SessionConfig(target="sim", duration_s=3.0, timeout_s=0.3, faults=["stall=500ms@1s"], record=tmp_path / "s.mcap")
     s = Session(cfg)
-    with pytest.raises(LinkTimeout, match="no HIL_ACTUATOR") as exc:
+    with pytest.raises(LinkTimeout, match="nothing from the firmware for 0.3 s") as exc:
         s.run()
     assert exc.value.fix
     assert open_recording(tmp_path / "s.mcap").truncated is False

@@ -76,11 +76,15 @@ def test_any_damage_never_raises_and_never_invents_known_frames(seed, rate, trun
     assert c.frames == len(got) and c.frames <= len(FRAMES)
 
 
-@pytest.mark.xfail(strict=True, reason="hil/protocol.py FrameDecoder returns pymavlink's MAVLink_unknown "
-                   "(an id outside the dialect, CRC unchecked) as a valid frame; see hil/FAULTS.md")
 def test_a_frame_with_an_unknown_id_is_rejected_not_delivered():
     frame = bytearray(FRAMES[1])
     frame[7] ^= 0x40                                     # msgid 180 -> 244: not in the dialect
     dec = FrameDecoder()
-    got = dec.feed(bytes(frame)) + dec.feed(FRAMES[2])
-    assert len(got) == 1 and dec.counters.rejected == 1 and dec.counters.seq_gaps == 1
+    got = dec.feed(FRAMES[0]) + dec.feed(bytes(frame)) + dec.feed(FRAMES[2])
+    assert len(got) == 2 and dec.counters.rejected == 1 and dec.counters.seq_gaps == 1
+
+
+def test_a_duplicated_frame_is_a_duplicate_not_255_gaps():
+    dec = FrameDecoder()
+    got = dec.feed(FRAMES[0]) + dec.feed(FRAMES[1]) + dec.feed(FRAMES[1]) + dec.feed(FRAMES[2])
+    assert len(got) == 4 and dec.counters.duplicates == 1 and dec.counters.seq_gaps == 0

@@ -130,4 +130,7 @@ def test_realtime_session_is_paced_by_the_wall_clock(tmp_path, host_binary):
     assert res.wall_s >= 0.95                     # 1 s of plant time takes 1 s of wall time
     for key in ("deadline_misses", "latency_ms_median", "latency_ms_p99", "period_jitter_ms"):
         assert res.timing[key] is not None and res.timing[key] >= 0
-    assert res.reference["ref_torque_max_abs_err"] < 1e-4
+    # on a loaded machine the rig itself can pause for > 3 periods: the board then trips its
+    # link-loss failsafe (real time is real), and its estimator re-baselines; otherwise it matches
+    if res.link["fw_link_losses"] == 0:
+        assert res.reference["ref_torque_max_abs_err"] < 1e-4

@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 APT_PACKAGES=(gcc-avr avr-libc binutils-avr simavr libsimavr-dev libelf-dev
-              avrdude pkg-config make g++ socat ser2net)
+              avrdude pkg-config make g++ socat ser2net clang libclang-rt-14-dev)
 VENV=.venv
 STAMP=$VENV/.installed
 

@@ -76,13 +76,27 @@ int main(void)
     t0 = board_cycles();
     fault_sincos(p[2], &s, &c);
     put_line("sincos", board_cycles() - t0);
-    volatile float a = 0.3f, b = 0.7f;
+    /* single float operations on operands read from volatiles (minus "empty", the timer read) */
+    volatile float a = 0.3f, b = 0.7f, big = 3.1f, tiny = 1.3e-6f, near = 0.29999f;
     t0 = board_cycles();
     sink = a * b;
     put_line("fmul", board_cycles() - t0);
     t0 = board_cycles();
     sink = a + b;
     put_line("fadd", board_cycles() - t0);
+    t0 = board_cycles();
+    sink = big + tiny;
+    put_line("fadd_big_tiny", board_cycles() - t0);
+    t0 = board_cycles();
+    sink = a - near;
+    put_line("fsub_cancel", board_cycles() - t0);
+    t0 = board_cycles();
+    sink = big * tiny;
+    put_line("fmul_big_tiny", board_cycles() - t0);
+    volatile int32_t n = 12345;
+    t0 = board_cycles();
+    sink = (float)n;
+    put_line("i32_to_float", board_cycles() - t0);
     t0 = board_cycles();
     put_line("empty", board_cycles() - t0);
     sink = torque[0] + (float)gs;

@@ -1,4 +1,5 @@
 /* Stage 2: Slotine-Li form of the paper's H2 / adaptive H2 law (see PIPELINE.md). */
+#pragma GCC optimize("O3") /* float-call-bound code: O3 inlines and schedules it, ~4 % fewer cycles */
 #include "controller.h"
 
 void adapt_reset(AdaptState &a, const Model &m)
@@ -13,22 +14,25 @@ void adapt_values(const AdaptState &a, float out[3])
 
 void controller_tau_bar(const ControlInput &in, const float lam[3], const Model &m, ControlOutput &out)
 {
-    const float k = m.k_pd;
-    float pe[3], ve[3], vref[3], aref[3];
+    float pe[3], ve[3], kpe[3], aref[3];
     for (uint8_t i = 0; i < 3; ++i) {
         pe[i] = in.p[i] - in.pr[i];
         ve[i] = in.v[i] - in.vr[i];
     }
     pe[2] = wrap_pi(pe[2]);
+    /* k pe, k ve, ks s: exponent additions when the gains are powers of two (PD_RATIO = 1
+     * and BETA = 0.5 by default), bit-identical to the multiplies */
+    const Gain &kg = m.k_pd_gain;
     for (uint8_t i = 0; i < 3; ++i) {
-        out.s[i] = ve[i] + k * pe[i];
-        vref[i] = in.vr[i] - k * pe[i];
-        aref[i] = in.ar[i] - k * ve[i];
+        kpe[i] = gain_mul(kg, pe[i]);
+        out.s[i] = ve[i] + kpe[i];
+        aref[i] = in.ar[i] - gain_mul(kg, ve[i]);
     }
+    const float vref2 = in.vr[2] - kpe[2]; /* only v_ref[2] = vr[2] - k pe[2] enters Omega */
     const float sn = in.sin_theta, cs = in.cos_theta;
     const float spc = sn + cs, cms = cs - sn;
     const float w = in.v[2];
-    const float wv = w * vref[2];
+    const float wv = w * vref2;
     float (*om)[3] = out.omega;
     om[0][0] = aref[0];
     om[0][1] = -spc * aref[2] - cms * wv;
@@ -41,11 +45,11 @@ void controller_tau_bar(const ControlInput &in, const float lam[3], const Model 
     om[2][2] = aref[2];
 
     /* Omega's first column / last entry repeat a_ref: (G0 + diag(lam0, lam0, lam2)) a_ref */
-    const float ks = m.k_s;
+    const Gain &ks = m.k_s_gain;
     const float m_lin = m.m0 + lam[0];
-    out.tau_bar[0] = (m_lin * aref[0] + om[0][1] * lam[1]) - ks * out.s[0];
-    out.tau_bar[1] = (m_lin * aref[1] + om[1][1] * lam[1]) - ks * out.s[1];
-    out.tau_bar[2] = ((m.j0 + lam[2]) * aref[2] + om[2][1] * lam[1]) - ks * out.s[2];
+    out.tau_bar[0] = (m_lin * aref[0] + om[0][1] * lam[1]) - gain_mul(ks, out.s[0]);
+    out.tau_bar[1] = (m_lin * aref[1] + om[1][1] * lam[1]) - gain_mul(ks, out.s[1]);
+    out.tau_bar[2] = ((m.j0 + lam[2]) * aref[2] + om[2][1] * lam[1]) - gain_mul(ks, out.s[2]);
 }
 
 void controller_adapt(AdaptState &a, const ControlOutput &out, const Model &m)

@@ -49,3 +49,43 @@ static inline uint32_t f_bits(float x)
 static const uint32_t F_SIGN = 0x80000000UL;
 static const uint32_t F_ABS = 0x7FFFFFFFUL;
 static const uint32_t F_INF = 0x7F800000UL;
+
+/** x * 2^e, exact, by adding e to the exponent field (~15 AVR cycles against ~200 for a float
+ *  multiply); zero, subnormal, inf/NaN and an exponent leaving the normal range go through
+ *  x * factor (factor == 2^e), so the result always equals x * factor. */
+static inline float f_mul_pow2(float x, int8_t e, float factor)
+{
+    uint16_t hi; /* sign, exponent and the top 7 mantissa bits (little-endian: bytes 2..3) */
+    memcpy(&hi, reinterpret_cast<const uint8_t *>(&x) + 2, sizeof hi);
+    const uint8_t ex = (uint8_t)(hi >> 7);
+    const int16_t ne = (int16_t)ex + e;
+    if (ex == 0 || ex == 0xFF || ne <= 0 || ne >= 0xFF) return x * factor;
+    hi = (uint16_t)(hi + (uint16_t)((int16_t)e << 7));
+    memcpy(reinterpret_cast<uint8_t *>(&x) + 2, &hi, sizeof hi);
+    return x;
+}
+
+/** A run-time gain: multiplying by it takes the exponent path when it is a power of two. */
+struct Gain {
+    float factor;
+    int8_t exp;     /* factor == 2^exp when pow2 */
+    uint8_t pow2;
+};
+
+/** Gain of value g (checks whether g is an exact power of two). */
+static inline Gain gain_of(float g)
+{
+    Gain out;
+    out.factor = g;
+    int e = 0;
+    const float mant = frexpf(g, &e); /* g = mant 2^e, mant in [0.5, 1) */
+    out.pow2 = (mant == 0.5f && e - 1 >= -100 && e - 1 <= 100) ? 1 : 0;
+    out.exp = out.pow2 ? (int8_t)(e - 1) : 0;
+    return out;
+}
+
+/** g * x, bit-identical to the float multiply. */
+static inline float gain_mul(const Gain &g, float x) { return g.pow2 ? f_mul_pow2(x, g.exp, g.factor) : g.factor * x; }
+
+/** 0.5 x, exact. */
+static inline float f_half(float x) { return f_mul_pow2(x, -1, 0.5f); }

@@ -64,6 +64,8 @@ void model_from_params(const Params &p, Model &m)
     m.j0 = 8.0f * wheel * d * d * sin_arm * sin_arm;
     m.k_pd = v[P_PD_RATIO];
     m.k_s = (1.0f / (v[P_BETA] * v[P_BETA])) * (MH_FAULT_GAIN_SCALE);
+    m.k_pd_gain = gain_of(m.k_pd);
+    m.k_s_gain = gain_of(m.k_s);
     m.dt_gamma_inv[0] = m.dt / v[P_GAMMA_1];
     m.dt_gamma_inv[1] = m.dt / v[P_GAMMA_2];
     m.dt_gamma_inv[2] = m.dt / v[P_GAMMA_3];
@@ -80,6 +82,11 @@ void model_from_params(const Params &p, Model &m)
     m.fric_r = m.r * m.fric;
     m.guard_dist = v[P_GUARD_DIST];
     m.guard_gain = v[P_GUARD_GAIN];
+    /* the guard's distance test as an integer compare: the same float test, solved once */
+    uint32_t lim = (uint32_t)(m.guard_dist * 1000.0f);
+    lim = lim > 3 ? lim - 3 : 0;
+    while (lim < 65535UL && (float)lim * 0.001f < m.guard_dist) ++lim;
+    m.guard_mm_limit = (uint16_t)lim;
     m.range_timeout_us = (uint32_t)(v[P_RANGE_TIMEOUT] * 1.0e6f);
     m.telem_div = (uint16_t)v[P_TELEM_DIV];
     m.link_loss_n = (uint16_t)v[P_LINK_LOSS_N];

@@ -2,6 +2,7 @@
  * and the derived model constants every stage needs (recomputed on each change). */
 #pragma once
 #include <stdint.h>
+#include "mathf.h"
 #include "params_gen.h"
 
 /** Current value of every parameter, indexed by ParamIndex. */
@@ -18,6 +19,7 @@ struct Model {
     float m0, j0;      /* G0 = diag(M0, M0, J0) */
     float k_pd;        /* PD_RATIO */
     float k_s;         /* 1/beta^2 (times the gain fault scale) */
+    Gain k_pd_gain, k_s_gain; /* the same two, as gains (exponent path when a power of two) */
     float dt_gamma_inv[3]; /* dt / GAMMA_i */
     float lam0[3];
     float fric;
@@ -29,6 +31,7 @@ struct Model {
     float r_over_4l;   /* r / (4 L): tau_bar[2] -> wheel torque share */
     float fric_r;      /* r * FRIC: friction compensation as wheel torque */
     float guard_dist, guard_gain;
+    uint16_t guard_mm_limit; /* smallest range_mm with range_mm * 0.001f >= GUARD_DIST */
     uint32_t range_timeout_us;
     uint16_t telem_div;
     uint16_t link_loss_n;

@@ -8,7 +8,6 @@
 
 #if MH_SIGNING_KEY_PRESENT
 static const uint8_t SIGNING_KEY[32] MH_ROM = MH_SIGNING_KEY_BYTES;
-#endif
 
 /** New streams may start at most this far (10 us units) behind the newest timestamp: 60 s. */
 static const uint64_t NEW_STREAM_WINDOW = 60ULL * 100000ULL;
@@ -19,6 +18,7 @@ static uint64_t ts48(const uint8_t b[6])
     for (int8_t i = 5; i >= 0; --i) t = (t << 8) | b[i];
     return t;
 }
+#endif
 
 void signing_init(Signing &s) { memset(&s, 0, sizeof s); }
 

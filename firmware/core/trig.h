@@ -1,7 +1,7 @@
 /* sin and cos for the step: one range reduction shared by both, minimax polynomials on
  * [-pi/4, pi/4] (error < 1 ulp in float32), a reduction by integer compares for the IMU
- * heading, and a small-angle rotation for theta_mid. About 2,300 AVR cycles for the pair
- * from the heading, against ~4,200 for the Taylor/lrintf version and ~3,800 for sinf + cosf. */
+ * heading, and a small-angle rotation for theta_mid. The pair costs 3,234 AVR cycles at
+ * |a| <= pi/4 (bench/stage_cycles.py "sincos"), against 4,226 for the former Taylor/lrintf pair. */
 #pragma once
 #include <math.h>
 #include <stdint.h>

@@ -5,9 +5,8 @@
 """
 
 from .link import FaultLink
-from .lossy import LossTolerantSession, await_actuator_lossy
 from .plan import FaultPlan
 from .spec import KINDS, FaultSpec, FaultSpecError, help_text, parse_one, parse_specs
 
 __all__ = ["FaultPlan", "FaultLink", "FaultSpec", "FaultSpecError", "KINDS", "help_text", "parse_one",
-           "parse_specs", "LossTolerantSession", "await_actuator_lossy"]
+           "parse_specs"]

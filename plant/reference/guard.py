@@ -29,13 +29,17 @@ def apply(tb: Sequence[float], theta: float, range_mm: Optional[Sequence[int]], 
         return GuardOutput(tuple(tb), False, True)
     c = params.constants
     lo, no_echo, dist = c.RANGE_MIN_MM, c.RANGE_NO_ECHO, params.GUARD_DIST
-    near = [i for i, mm in enumerate(range_mm) if lo <= mm < no_echo and mm / 1000.0 < dist]
-    if not near:
-        return GuardOutput((float(tb[0]), float(tb[1]), float(tb[2])), False, False)
     f0, f1 = float(tb[0]), float(tb[1])
-    cs, sn = math.cos(theta), math.sin(theta)
-    for i in near:
-        d = range_mm[i] / 1000.0
+    acted = False
+    for i, mm in enumerate(range_mm):
+        if not (lo <= mm < no_echo):
+            continue
+        d = mm / 1000.0
+        if d >= dist:
+            continue
+        if not acted:
+            cs, sn = math.cos(theta), math.sin(theta)
+            acted = True
         b = c.RANGER_BEARING[i]
         cb, sb = math.cos(b), math.sin(b)
         u0, u1 = cs * cb - sn * sb, sn * cb + cs * sb
@@ -46,4 +50,4 @@ def apply(tb: Sequence[float], theta: float, range_mm: Optional[Sequence[int]], 
         k = params.GUARD_GAIN * (dist - d)
         f0 -= k * u0
         f1 -= k * u1
-    return GuardOutput((f0, f1, float(tb[2])), True, False)
+    return GuardOutput((f0, f1, float(tb[2])), acted, False)

@@ -17,6 +17,7 @@ STATUS_OVERRUN = 16
 STATUS_RANGES_STALE = 32
 
 FRAME_FIELDS = ("time_us", "ref_pos", "ref_vel", "ref_acc", "enc", "acc", "gyro_z", "heading")
+_N_FIELDS = len(FRAME_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,8 @@ class Pipeline:
         self.est = estimator.reset(pose)
         self.lambda_hat = self.params.lam0
         self.fs = failsafe.FailsafeState()
+        self.tau_bar: tuple = (0.0, 0.0, 0.0)      # the last step's tau_bar after the guard, and its s
+        self.s: tuple = (0.0, 0.0, 0.0)
         if not hasattr(self, "range_mm"):
             self.range_mm: Optional[tuple] = None
             self.range_time_us = 0
@@ -80,21 +83,34 @@ class Pipeline:
 
     def step(self, frame: Mapping) -> StepOutput:
         """One control step on a HIL_SENSOR_FRAME dict -> StepOutput."""
-        if len(frame) < len(FRAME_FIELDS) or "enc" not in frame or "ref_acc" not in frame:
+        torque, status = self.step_torque(frame)
+        e = self.est
+        return StepOutput(torque, status, e.pos, e.vel, self.lambda_hat, self.tau_bar, self.s, int(frame["time_us"]))
+
+    def step_torque(self, frame: Mapping) -> tuple[tuple, int]:
+        """step() without building the StepOutput: (torque, status); est, lambda_hat, tau_bar and s are
+        left on the pipeline. The closed-loop simulator's hot path."""
+        if len(frame) < _N_FIELDS or "enc" not in frame or "ref_acc" not in frame:
             missing = [k for k in FRAME_FIELDS if k not in frame]
             if missing:
                 raise PlantError(f"sensor frame lacks field {missing[0]!r}; pass all of {', '.join(FRAME_FIELDS)}")
         p = self.params
-        self.fs, rebase = failsafe.on_frame(self.fs)
-        if rebase:
-            self.est = estimator.rebaseline(self.est)
-        self.est = estimator.update(self.est, frame, p)
-        pos, vel = self.est.pos, self.est.vel
+        fs = self.fs
+        if fs.periods_without_frame != 0 or fs.in_loss:      # failsafe.on_frame is the identity otherwise
+            self.fs, rebase = failsafe.on_frame(fs)
+            if rebase:
+                self.est = estimator.rebaseline(self.est)
+        self.est = est = estimator.update(self.est, frame, p)
+        pos = est.pos
         vr = frame["ref_vel"]
-        ctl = controller.tau_bar(pos, vel, frame["ref_pos"], vr, frame["ref_acc"], self.lambda_hat, p)
+        ctl = controller.tau_bar(pos, est.vel, frame["ref_pos"], vr, frame["ref_acc"], self.lambda_hat, p)
         self.lambda_hat = ctl.lambda_hat
-        age = guard.ranges_age_s(frame["time_us"], self.range_time_us) if self.range_mm is not None else None
-        g = guard.apply(ctl.tau_bar, pos[2], self.range_mm, age, p)
+        self.s = ctl.s
+        if self.range_mm is not None:
+            g = guard.apply(ctl.tau_bar, pos[2], self.range_mm, guard.ranges_age_s(frame["time_us"], self.range_time_us), p)
+        else:
+            g = guard.apply(ctl.tau_bar, pos[2], None, None, p)
+        self.tau_bar = g.tau_bar
         alloc = allocation.wheel_torques(g.tau_bar, pos[2], vr, p)
         status = STATUS_ACTIVE
         if g.boundary:
@@ -103,4 +119,4 @@ class Pipeline:
             status |= STATUS_RANGES_STALE
         if alloc.saturated:
             status |= STATUS_SATURATED
-        return StepOutput(alloc.torque, status, pos, vel, ctl.lambda_hat, g.tau_bar, ctl.s, int(frame["time_us"]))
+        return alloc.torque, status

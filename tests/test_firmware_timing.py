@@ -1,0 +1,151 @@
+"""Behaviour the lean control step and the AVR board's sleep rely on: the AVR build (under
+simavr, lockstep) sleeps through single byte interrupts but still answers bursts, split frames
+and a PARAM_REQUEST_LIST; the guard's integer distance test is the float rule of the reference;
+the guard's work is counted in HIL_ACTUATOR.step_cycles. No speed targets here (those are in
+firmware/bench/)."""
+from __future__ import annotations
+
+import ctypes
+import math
+
+import pytest
+
+from test_firmware_helpers import AVR_ELF, F3, F4, I4, S3, U6, build_firmware, load_core
+
+from plant.reference import ControllerParams, Pipeline
+
+MS = 1_000_000  # ns
+BOUNDARY = 4
+
+
+@pytest.fixture(scope="module")
+def avr():
+    """A booted AVR firmware under the bridge, reset to pose 0."""
+    build_firmware()
+    from hil.link import SimavrLink
+    from hil.protocol import FrameDecoder, FrameEncoder
+
+    link = SimavrLink(str(AVR_ELF))
+    link.__enter__()
+    link.advance_to(50 * MS)
+    enc, dec = FrameEncoder(), FrameDecoder()
+    _exchange(link, dec, enc.reset([0.0, 0.0, 0.0])[1])
+    yield link, enc, dec
+    link.__exit__(None, None, None)
+
+
+def _exchange(link, dec, data: bytes, wait_ns: int = 20 * MS) -> list:
+    if data:
+        link.write(data)
+    msgs = []
+    for ch in link.advance_to(link.now_ns() + wait_ns):
+        msgs.extend(dec.feed(ch.data))
+    return msgs
+
+
+def _frame(k: int, heading: int = 0) -> dict:
+    return dict(time_us=10_000 * k, ref_pos=[0.1, 0.0, 0.0], ref_vel=[0.2, 0.0, 0.1], ref_acc=[0.0, 0.0, 0.0],
+                enc=[3 * k, 4 * k, 3 * k, 2 * k], acc=[0, 0, 4096], gyro_z=26, heading=heading)
+
+
+def _actuators(msgs) -> list:
+    return [m for m in msgs if m.get_type() == "HIL_ACTUATOR"]
+
+
+def test_burst_of_ranges_and_frame_is_handled_in_order(avr):
+    """HIL_RANGES and HIL_SENSOR_FRAME in one burst: one reply, and the step saw the ranges."""
+    link, enc, dec = avr
+    _exchange(link, dec, enc.sensor_frame(_frame(1))[1])
+    near = enc.ranges(20_000, [200, 65535, 1000, 1000, 1000, 1000])[1]
+    acts = _actuators(_exchange(link, dec, near + enc.sensor_frame(_frame(2))[1]))
+    assert len(acts) == 1
+    assert acts[0].status & BOUNDARY, f"status {acts[0].status}: the guard did not see the ranges of the burst"
+
+
+def test_guard_work_is_inside_step_cycles(avr):
+    """The same step with a near wall costs more cycles than without: the guard runs inside the timed step."""
+    link, enc, dec = avr
+    far = enc.ranges(30_000, [1000] * 6)[1]
+    plain = _actuators(_exchange(link, dec, far + enc.sensor_frame(_frame(3))[1]))
+    near = enc.ranges(40_000, [200, 65535, 1000, 1000, 300, 1000])[1]
+    guarded = _actuators(_exchange(link, dec, near + enc.sensor_frame(_frame(4))[1]))
+    assert not plain[0].status & BOUNDARY and guarded[0].status & BOUNDARY
+    assert guarded[0].step_cycles > plain[0].step_cycles > 0
+
+
+def test_frame_split_by_a_pause_gets_one_reply(avr):
+    """A frame whose second half comes 2 ms later (the line-idle wake in between) is answered once."""
+    link, enc, dec = avr
+    sent, data = enc.sensor_frame(_frame(5))
+    first = _exchange(link, dec, data[:30], 2 * MS)
+    assert not _actuators(first)
+    acts = _actuators(_exchange(link, dec, data[30:]))
+    assert len(acts) == 1 and acts[0].frame_seq == sent.get_seq()
+
+
+def test_param_list_runs_on_while_no_frames_arrive(avr):
+    """PARAM_REQUEST_LIST with no sensor frames: the TX-drained wake keeps the list going (all in 50 ms)."""
+    link, enc, dec = avr
+    msgs = _exchange(link, dec, enc.param_request_list()[1], 50 * MS)
+    values = [m for m in msgs if m.get_type() == "PARAM_VALUE"]
+    assert values, "no PARAM_VALUE within 50 ms"
+    assert len({m.param_index for m in values}) == values[0].param_count
+
+
+def test_guard_distance_limit_is_the_float_rule():
+    """Rangers at GUARD_DIST*1000 mm and one below: the integer compare agrees with the reference."""
+    build_firmware()
+    core = load_core()
+    core.mh_init()
+    params = ControllerParams.from_toml()
+    limit = int(round(params.GUARD_DIST * 1000))
+    for dist_param in (params.GUARD_DIST, params.GUARD_DIST + 0.0005):
+        assert core.mh_set_param(b"GUARD_DIST", dist_param) == 0
+        p = params.replace(GUARD_DIST=dist_param) if hasattr(params, "replace") else _with(params, dist_param)
+        for mm in (limit - 1, limit, limit + 1):
+            ranges = (0, (mm, 65535, 65535, 65535, 65535, 65535))
+            core.mh_reset(F3(0.0, 0.0, 0.0))
+            core.mh_set_ranges(ranges[0], U6(*ranges[1]))
+            ref = Pipeline(p)
+            ref.reset((0.0, 0.0, 0.0))
+            ref.set_ranges(*ranges)
+            for k in (0, 1):
+                f = _frame(k)
+                torque, status = F4(), ctypes.c_uint8()
+                core.mh_step(f["time_us"], F3(*f["ref_pos"]), F3(*f["ref_vel"]), F3(*f["ref_acc"]), I4(*f["enc"]),
+                             S3(*f["acc"]), f["gyro_z"], f["heading"], torque, ctypes.byref(status))
+                out = ref.step(f)
+            assert status.value & BOUNDARY == out.status & BOUNDARY, (
+                f"GUARD_DIST {dist_param}, {mm} mm: firmware status {status.value}, reference {out.status}")
+            assert max(abs(a - b) for a, b in zip(torque, out.torque)) <= 1e-4 * params.TAU_MAX
+    core.mh_set_param(b"GUARD_DIST", params.GUARD_DIST)
+
+
+def _with(params, guard_dist):
+    import dataclasses
+
+    return dataclasses.replace(params, GUARD_DIST=guard_dist)
+
+
+@pytest.mark.parametrize("heading", [0, 7853, 7854, 23561, 23562, 32767, -7854, -23562, -32768, 15708, -15708])
+def test_heading_quadrant_edges_track_reference(heading):
+    """Headings at the integer quadrant edges of the sin/cos reduction: torques as the reference's."""
+    build_firmware()
+    core = load_core()
+    core.mh_init()
+    params = ControllerParams.from_toml()
+    pose0 = (0.0, 0.0, heading * 1e-4)
+    core.mh_reset(F3(*pose0))
+    ref = Pipeline(params)
+    ref.reset(pose0)
+    worst = 0.0
+    for k in range(3):
+        f = _frame(k, heading=heading - 3 * k if heading > 0 else heading + 3 * k)
+        f["ref_pos"] = [0.1, 0.0, float(ctypes.c_float(heading * 1e-4).value)]
+        torque, status = F4(), ctypes.c_uint8()
+        core.mh_step(f["time_us"], F3(*f["ref_pos"]), F3(*f["ref_vel"]), F3(*f["ref_acc"]), I4(*f["enc"]),
+                     S3(*f["acc"]), f["gyro_z"], f["heading"], torque, ctypes.byref(status))
+        out = ref.step(f)
+        worst = max(worst, max(abs(a - b) for a, b in zip(torque, out.torque)))
+    assert worst <= 1e-5 * params.TAU_MAX, f"heading {heading}: torque differs by {worst:.3g} N.m"
+    assert math.isfinite(worst)
