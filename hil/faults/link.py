@@ -11,7 +11,7 @@ from __future__ import annotations
 import collections
 from typing import TYPE_CHECKING, Callable
 
-from hil.link.base import Link, RxChunk
+from hil.link.base import Link, LinkWrapper, RxChunk
 
 from .wire import HEADER_LEN, Framer, flip_bits, garbage_burst, truncate
 
@@ -22,12 +22,11 @@ Log = Callable[[int, str], None]
 RX_FRAME_KINDS = ("rx-corrupt", "rx-corrupt-payload", "rx-drop", "rx-delay", "rx-jitter")
 
 
-class FaultLink(Link):
+class FaultLink(LinkWrapper):
     """Applies a FaultPlan's link faults to ``inner``; everything else passes through unchanged."""
 
     def __init__(self, inner: Link, plan: "FaultPlan", log: Log | None = None):
-        super().__init__()
-        self.inner = inner
+        super().__init__(inner)
         self.plan = plan
         self.log = log or (lambda level, text: None)
         self._tx: collections.deque[tuple[int, bytes]] = collections.deque()   # (due link ns, bytes)
@@ -37,34 +36,6 @@ class FaultLink(Link):
         self._framer = Framer() if plan.has(*RX_FRAME_KINDS) else None
         self._resets_done: set[int] = set()
         self._stall_seen: set[tuple[int, str]] = set()
-
-    # -- pass-through ------------------------------------------------------
-    @property
-    def kind(self) -> str:  # type: ignore[override]
-        return self.inner.kind
-
-    @property
-    def lockstep(self) -> bool:  # type: ignore[override]
-        return self.inner.lockstep
-
-    def now_ns(self) -> int:
-        return self.inner.now_ns()
-
-    def reset(self) -> None:
-        self.inner.reset()
-
-    def close(self) -> None:
-        self.inner.close()
-        super().close()
-
-    @property
-    def closed(self) -> bool:
-        return self.inner.closed
-
-    def __getattr__(self, name):
-        if name == "inner":
-            raise AttributeError(name)
-        return getattr(self.inner, name)
 
     # -- tx: rig -> firmware -------------------------------------------------
     def write(self, data: bytes) -> None:

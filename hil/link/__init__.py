@@ -3,7 +3,7 @@
 All share ``Link``; ``TapLink`` observes one; ``open_link`` picks one from a target string.
 """
 
-from hil.link.base import Link, RxChunk
+from hil.link.base import Link, LinkWrapper, RxChunk
 from hil.link.errors import (BridgeDied, BridgeNotBuilt, FirmwareLoadError, HostProcessError,
                              LinkClosed, LinkError, PortError)
 from hil.link.hostproc import HostProcessLink
@@ -12,6 +12,6 @@ from hil.link.serial_link import SerialLink
 from hil.link.simavr import McuStopped, SimavrLink
 from hil.link.tap import TapLink
 
-__all__ = ["Link", "RxChunk", "SimavrLink", "HostProcessLink", "SerialLink", "TapLink", "open_link",
+__all__ = ["Link", "LinkWrapper", "RxChunk", "SimavrLink", "HostProcessLink", "SerialLink", "TapLink", "open_link",
            "LinkError", "BridgeNotBuilt", "FirmwareLoadError", "BridgeDied", "McuStopped", "PortError",
            "HostProcessError", "LinkClosed"]

@@ -88,3 +88,52 @@ class Link:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class LinkWrapper(Link):
+    """A link around another: everything not overridden passes straight to ``inner``.
+
+    Taps and fault injectors build on it, so a wrapper stays transparent to the caller
+    (kind, lockstep, clock, reset, close and backend extras such as ``peek``).
+    """
+
+    def __init__(self, inner: Link):
+        super().__init__()
+        self.inner = inner
+
+    @property
+    def kind(self) -> str:  # type: ignore[override]
+        return self.inner.kind
+
+    @property
+    def lockstep(self) -> bool:  # type: ignore[override]
+        return self.inner.lockstep
+
+    def write(self, data: bytes) -> None:
+        self.inner.write(data)
+
+    def poll(self, timeout_s: float) -> list[RxChunk]:
+        return self.inner.poll(timeout_s)
+
+    def advance_to(self, t_ns: int) -> list[RxChunk]:
+        return self.inner.advance_to(t_ns)
+
+    def now_ns(self) -> int:
+        return self.inner.now_ns()
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+    def close(self) -> None:
+        self.inner.close()
+        super().close()
+
+    @property
+    def closed(self) -> bool:
+        return self.inner.closed
+
+    def __getattr__(self, name):
+        # only reached for attributes the wrapper lacks: peek, poke, cycle, state, process ...
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)

@@ -5,29 +5,20 @@ from __future__ import annotations
 import time
 from typing import Callable
 
-from hil.link.base import Link, RxChunk
+from hil.link.base import Link, LinkWrapper, RxChunk
 
 OnTx = Callable[[bytes, int, int], None]
 OnRx = Callable[[RxChunk], None]
 
 
-class TapLink(Link):
+class TapLink(LinkWrapper):
     """Passes everything to ``inner``, calling ``on_tx(data, host_ns, link_ns)`` for each write
     and ``on_rx(chunk)`` for each chunk read; the caller sees the inner link unchanged."""
 
     def __init__(self, inner: Link, on_tx: OnTx | None = None, on_rx: OnRx | None = None):
-        super().__init__()
-        self.inner = inner
+        super().__init__(inner)
         self.on_tx = on_tx
         self.on_rx = on_rx
-
-    @property
-    def kind(self) -> str:  # type: ignore[override]
-        return self.inner.kind
-
-    @property
-    def lockstep(self) -> bool:  # type: ignore[override]
-        return self.inner.lockstep
 
     def write(self, data: bytes) -> None:
         data = bytes(data)
@@ -41,26 +32,6 @@ class TapLink(Link):
 
     def advance_to(self, t_ns: int) -> list[RxChunk]:
         return self._seen(self.inner.advance_to(t_ns))
-
-    def now_ns(self) -> int:
-        return self.inner.now_ns()
-
-    def reset(self) -> None:
-        self.inner.reset()
-
-    def close(self) -> None:
-        self.inner.close()
-        super().close()
-
-    @property
-    def closed(self) -> bool:
-        return self.inner.closed
-
-    def __getattr__(self, name):
-        # only reached for attributes TapLink lacks: peek, poke, cycle, state, process ...
-        if name == "inner":
-            raise AttributeError(name)
-        return getattr(self.inner, name)
 
     def _seen(self, chunks: list[RxChunk]) -> list[RxChunk]:
         if self.on_rx is not None:
