@@ -1,7 +1,6 @@
 /* Stage 4: X^T X = diag(4, 4, 4 L^2), so the minimum-norm allocation needs no inverse.
  * The factor r is folded into the constants (T_i = r tau_i directly); sign and limit tests
  * run on the float bits. */
-#pragma GCC optimize("O3") /* float-call-bound code: O3 inlines and schedules it, ~4 % fewer cycles */
 #include "allocation.h"
 #include "mathf.h"
 

@@ -1,5 +1,4 @@
 /* Stage 2: Slotine-Li form of the paper's H2 / adaptive H2 law (see PIPELINE.md). */
-#pragma GCC optimize("O3") /* float-call-bound code: O3 inlines and schedules it, ~4 % fewer cycles */
 #include "controller.h"
 
 void adapt_reset(AdaptState &a, const Model &m)

@@ -1,19 +1,10 @@
 /* Stage 1: dead reckoning from wheel encoders with IMU heading and yaw rate. */
-#pragma GCC optimize("O3") /* float-call-bound code: O3 inlines and schedules it, ~4 % fewer cycles */
 #include "estimator.h"
 #include "fault_inject.h"
 
 static const float HEADING_SCALE = MH_HEADING_RAD_PER_LSB;
 static const float GYRO_SCALE = (3.14159265358979f / 180.0f) / MH_GYRO_LSB_PER_DPS;
 static_assert(MH_HEADING_RAD_PER_LSB == 1.0e-4f, "mh_sincos_heading's quadrant limits assume 1e-4 rad per LSB");
-
-/** wrap_pi for |a| < 3 pi: the same float operation as wrap_pi's (a -+ 2 pi), without ceilf. */
-static inline float wrap_pi_near(float a)
-{
-    if (a > MH_PI) return a - MH_TWO_PI;
-    if (a <= -MH_PI) return a + MH_TWO_PI;
-    return a;
-}
 
 /** sin and cos of the heading sample (= of theta modulo 2 pi); crude under MH_FAULT_CHEAP_TRIG. */
 static inline void heading_sincos(int16_t lsb, float hf, float *s, float *c)
@@ -31,7 +22,6 @@ void estimator_reset(EstimatorState &st, const float pose[3])
     kahan_set(st.x, pose[0]);
     kahan_set(st.y, pose[1]);
     st.theta = pose[2];
-    st.theta_wrapped = wrap_pi(pose[2]);
     st.vel[0] = st.vel[1] = st.vel[2] = 0.0f;
     for (uint8_t i = 0; i < 4; ++i) st.enc_prev[i] = 0;
     st.first = 1;
@@ -42,13 +32,10 @@ void estimator_rebaseline(EstimatorState &st) { st.first = 1; }
 void estimator_update(EstimatorState &st, const SensorSample &in, const Model &m, float *sin_theta,
                       float *cos_theta)
 {
-    /* theta += wrap_pi(heading - wrap_pi(theta)); wrap_pi(theta) is the previous heading's wrap
-     * (equal modulo 2 pi, and both lie in (-pi, pi]), so no ceilf on a large unwrapped theta */
+    /* theta += wrap_pi(heading - wrap_pi(theta)): re-anchored on the heading every step */
     const float theta_prev = st.theta;
     const float heading = (float)in.heading * HEADING_SCALE;
-    const float dtheta = wrap_pi_near(heading - st.theta_wrapped);
-    st.theta = theta_prev + dtheta;
-    st.theta_wrapped = wrap_pi_near(heading);
+    st.theta = theta_prev + wrap_pi(heading - wrap_pi(theta_prev));
     /* sin/cos of theta from the heading sample (theta = heading modulo 2 pi) */
     heading_sincos(in.heading, heading, sin_theta, cos_theta);
     if (st.first) { /* only the encoder baseline (and theta by the rule above); velocity 0 */
@@ -72,7 +59,8 @@ void estimator_update(EstimatorState &st, const SensorSample &in, const Model &m
 
     /* theta_mid = theta - h with h = half the increment: a small-angle rotation of (s, c),
      * nothing at all when the heading did not change */
-    const float h = 0.5f * dtheta;
+    const float theta_mid = theta_prev + f_half(st.theta - theta_prev);
+    const float h = st.theta - theta_mid;
     float s = *sin_theta, c = *cos_theta;
     if (h == 0.0f) {
     } else if (fabsf(h) <= MH_SMALL_ANGLE) {

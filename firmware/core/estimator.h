@@ -8,7 +8,6 @@
 struct EstimatorState {
     KahanSum x, y;
     float theta;       /* unwrapped */
-    float theta_wrapped; /* wrap_pi(theta), kept from the heading (no wrap of a large theta per step) */
     float vel[3];      /* world frame x', y', theta' */
     int32_t enc_prev[4];
     uint8_t first;     /* next frame only takes the encoder baseline */

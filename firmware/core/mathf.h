@@ -60,7 +60,7 @@ static inline float f_mul_pow2(float x, int8_t e, float factor)
     const uint8_t ex = (uint8_t)(hi >> 7);
     const int16_t ne = (int16_t)ex + e;
     if (ex == 0 || ex == 0xFF || ne <= 0 || ne >= 0xFF) return x * factor;
-    hi = (uint16_t)(hi + (uint16_t)((int16_t)e << 7));
+    hi = (uint16_t)(hi + (uint16_t)((int16_t)e * 128)); /* e << 7 without shifting a negative */
     memcpy(reinterpret_cast<uint8_t *>(&x) + 2, &hi, sizeof hi);
     return x;
 }

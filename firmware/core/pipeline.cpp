@@ -1,5 +1,4 @@
 /* Orchestration of the four stages for one control step. */
-#pragma GCC optimize("O3") /* float-call-bound code: O3 inlines and schedules it, ~4 % fewer cycles */
 #include "pipeline.h"
 #include "fault_inject.h"
 

@@ -74,21 +74,13 @@ static inline void mh_sincos_heading(int16_t lsb, float hf, float *s_out, float 
 
 /** Largest angle step handled by mh_rotate_back (series error < 1e-10 below it). */
 static const float MH_SMALL_ANGLE = 0.05f;
-/** Below this |h| the series stops after h and h^2/2 (dropped terms < 1.1e-8, a fifth of an ulp of 1). */
-static const float MH_TINY_ANGLE = 0.0039f;
 
 /** sin/cos of (theta - h) from s = sin(theta), c = cos(theta), for |h| <= MH_SMALL_ANGLE. */
 static inline void mh_rotate_back(float s, float c, float h, float *s_out, float *c_out)
 {
     const float h2 = h * h;
-    float sh, ch;
-    if (fabsf(h) < MH_TINY_ANGLE) {
-        sh = h;
-        ch = 1.0f - 0.5f * h2;
-    } else {
-        sh = h - h * h2 * 1.66666666666666667e-1f;
-        ch = 1.0f - h2 * (0.5f - h2 * 4.16666666666666667e-2f);
-    }
+    const float sh = h - h * h2 * 1.66666666666666667e-1f;
+    const float ch = 1.0f - h2 * (0.5f - h2 * 4.16666666666666667e-2f);
     *s_out = s * ch - c * sh;
     *c_out = c * ch + s * sh;
 }

@@ -20,15 +20,10 @@ static volatile uint8_t rx_head, rx_tail;
 static volatile uint8_t tx_buf[TX_RING];
 static volatile uint8_t tx_head, tx_tail;
 static volatile uint32_t timer1_overflows;
-/* set by an ISR when the app has work: an RX burst ended, the RX ring is half full, the TX
- * ring drained, or a Timer1 overflow (the app's timers); board_idle sleeps until then, so
- * the app does not run once per received or sent byte */
+/* set by an ISR when the app has work: a received byte, the TX ring drained, or a Timer1
+ * overflow (the app's timers); board_idle sleeps until then, so the app does not run once
+ * per byte sent */
 static volatile uint8_t wake_app;
-
-/* the RX line counts as idle (burst over) after three byte times without a byte
- * (11 bits a byte: simavr adds a parity bit; a real UART sends 10) */
-static const uint16_t RX_GAP_CYCLES = (uint16_t)(3UL * 11UL * F_CPU / (BAUD));
-static const uint8_t RX_WAKE_FILL = 128;
 
 static const uint8_t STACK_PAINT = 0xA5;
 extern uint8_t __heap_start; /* end of .bss (linker) */
@@ -51,16 +46,6 @@ ISR(USART0_RX_vect)
         rx_buf[rx_head] = c;
         rx_head = next;
     }
-    /* re-arm the line-idle timeout: compare A fires RX_GAP_CYCLES after the last byte */
-    OCR1A = (uint16_t)(TCNT1 + RX_GAP_CYCLES);
-    TIFR1 = _BV(OCF1A);
-    TIMSK1 |= _BV(OCIE1A);
-    if ((uint8_t)(next - rx_tail) >= RX_WAKE_FILL) wake_app = 1;
-}
-
-ISR(TIMER1_COMPA_vect)
-{
-    TIMSK1 &= (uint8_t)~_BV(OCIE1A); /* one shot per burst */
     wake_app = 1;
 }
 
@@ -169,8 +154,8 @@ void board_motor_out(const float torque[4])
 
 void board_idle(void)
 {
-    /* sleep through single RX/TX byte interrupts; return when an ISR flagged work (RX burst
-     * over or ring half full, TX ring drained, Timer1 overflow every 4.096 ms) */
+    /* sleep through TX byte interrupts; return when an ISR flagged work (a received byte,
+     * TX ring drained, Timer1 overflow every 4.096 ms) */
     cli();
     while (!wake_app) {
         sleep_enable();
