@@ -70,13 +70,8 @@ def test_busy_port(pty_pair):
             SerialLink(path)
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root bypasses file permissions: cannot provoke EACCES")
-def test_permission_denied(tmp_path):
-    node = tmp_path / "ttyFAKE"
-    node.write_bytes(b"")
-    node.chmod(0)
-    with pytest.raises(PortError, match="permission denied.*dialout"):
-        SerialLink(str(node))
+# permission denied: tests/test_bad_input.py::test_permission_denied_is_named (it drops root's
+# CAP_DAC_OVERRIDE with setpriv, so the check runs for real under CI's root as well)
 
 
 def test_socket_url_round_trip():

@@ -44,6 +44,7 @@ int main(void)
     for (uint8_t k = 1; k <= 8; ++k) {
         for (uint8_t i = 0; i < 4; ++i) in.sensors.enc[i] = 3 * k + i;
         in.sensors.heading = (int16_t)(2000 + 10 * k);
+        in.time_us += 10000UL; /* one nominal period */
         t0 = board_cycles();
         pipeline_step(pl, model, in, torque);
         const uint32_t c = board_cycles() - t0;
@@ -53,11 +54,12 @@ int main(void)
 
     float s, c;
     t0 = board_cycles();
-    estimator_update(pl.est, in.sensors, model, &s, &c);
+    in.time_us += 10000UL;
+    estimator_update(pl.est, in.sensors, in.time_us, model, &s, &c);
     put_line("estimator_update", board_cycles() - t0);
 
     const float p[3] = {pl.est.x.sum, pl.est.y.sum, pl.est.theta};
-    ControlInput ci = {p, pl.est.vel, in.ref_pos, in.ref_vel, in.ref_acc, s, c};
+    ControlInput ci = {p, pl.est.vel, in.ref_pos, in.ref_vel, in.ref_acc, {-pl.est.x.comp, -pl.est.y.comp}, s, c};
     ControlOutput co;
     float lam[3];
     adapt_values(pl.adapt, lam);
@@ -65,7 +67,7 @@ int main(void)
     controller_tau_bar(ci, lam, model, co);
     put_line("controller_tau_bar", board_cycles() - t0);
     t0 = board_cycles();
-    controller_adapt(pl.adapt, co, model);
+    controller_adapt(pl.adapt, co, model, pl.est.dt, pl.est.dt_nominal);
     put_line("controller_adapt", board_cycles() - t0);
     t0 = board_cycles();
     const uint8_t gs = guard_apply(pl.ranges, 0, s, c, model, co.tau_bar);

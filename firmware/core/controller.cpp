@@ -14,11 +14,12 @@ void adapt_values(const AdaptState &a, float out[3])
 void controller_tau_bar(const ControlInput &in, const float lam[3], const Model &m, ControlOutput &out)
 {
     float pe[3], ve[3], kpe[3], aref[3];
-    for (uint8_t i = 0; i < 3; ++i) {
-        pe[i] = in.p[i] - in.pr[i];
-        ve[i] = in.v[i] - in.vr[i];
-    }
-    pe[2] = wrap_pi(pe[2]);
+    /* x_hi - pr is exact (Sterbenz) when they are close; the low part then keeps the error
+     * exact to float32 rounding even 100 m from the origin */
+    pe[0] = (in.p[0] - in.pr[0]) + in.p_lo[0];
+    pe[1] = (in.p[1] - in.pr[1]) + in.p_lo[1];
+    pe[2] = wrap_pi(in.p[2] - in.pr[2]);
+    for (uint8_t i = 0; i < 3; ++i) ve[i] = in.v[i] - in.vr[i];
     /* k pe, k ve, ks s: exponent additions when the gains are powers of two (PD_RATIO = 1
      * and BETA = 0.5 by default), bit-identical to the multiplies */
     const Gain &kg = m.k_pd_gain;
@@ -51,7 +52,7 @@ void controller_tau_bar(const ControlInput &in, const float lam[3], const Model 
     out.tau_bar[2] = ((m.j0 + lam[2]) * aref[2] + om[2][1] * lam[1]) - gain_mul(ks, out.s[2]);
 }
 
-void controller_adapt(AdaptState &a, const ControlOutput &out, const Model &m)
+void controller_adapt(AdaptState &a, const ControlOutput &out, const Model &m, float dt, uint8_t dt_nominal)
 {
     if (!m.adaptive) return;
     const float (*om)[3] = out.omega;
@@ -59,7 +60,9 @@ void controller_adapt(AdaptState &a, const ControlOutput &out, const Model &m)
     const float g0 = om[0][0] * s[0] + om[1][0] * s[1];
     const float g1 = om[0][1] * s[0] + om[1][1] * s[1] + om[2][1] * s[2];
     const float g2 = om[2][2] * s[2];
-    kahan_add(a.lam[0], -m.dt_gamma_inv[0] * g0);
-    kahan_add(a.lam[1], -m.dt_gamma_inv[1] * g1);
-    kahan_add(a.lam[2], -m.dt_gamma_inv[2] * g2);
+    float k[3];
+    for (uint8_t i = 0; i < 3; ++i) k[i] = dt_nominal ? m.dt_gamma_inv[i] : dt * m.gamma_inv[i];
+    kahan_add(a.lam[0], -k[0] * g0);
+    kahan_add(a.lam[1], -k[1] * g1);
+    kahan_add(a.lam[2], -k[2] * g2);
 }

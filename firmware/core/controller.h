@@ -11,6 +11,7 @@ struct AdaptState {
 /** Inputs of one controller evaluation (pose/velocity estimate and the reference). */
 struct ControlInput {
     const float *p, *v, *pr, *vr, *ar;  /* each [3] */
+    float p_lo[2];                      /* low parts of x, y: the position is p[0:2] + p_lo */
     float sin_theta, cos_theta;         /* of p[2] */
 };
 
@@ -27,5 +28,6 @@ void adapt_reset(AdaptState &a, const Model &m);
 void adapt_values(const AdaptState &a, float out[3]);
 /** tau_bar = G0 a_ref + Omega Lambda_hat - (1/beta^2) s, with Lambda_hat = lam[3]. */
 void controller_tau_bar(const ControlInput &in, const float lam[3], const Model &m, ControlOutput &out);
-/** AH2 step: Lambda_hat += dt * (-(Gamma^-1) Omega^T s) (no-op in H2 mode). */
-void controller_adapt(AdaptState &a, const ControlOutput &out, const Model &m);
+/** AH2 step: Lambda_hat += dt * (-(Gamma^-1) Omega^T s) (no-op in H2 mode); dt is the frame
+ *  interval, dt_nominal says it equals Model.dt (then the precomputed dt / GAMMA_i are used). */
+void controller_adapt(AdaptState &a, const ControlOutput &out, const Model &m, float dt, uint8_t dt_nominal);

@@ -24,14 +24,33 @@ void estimator_reset(EstimatorState &st, const float pose[3])
     st.theta = pose[2];
     st.vel[0] = st.vel[1] = st.vel[2] = 0.0f;
     for (uint8_t i = 0; i < 4; ++i) st.enc_prev[i] = 0;
+    st.prev_time_us = 0;
     st.first = 1;
 }
 
 void estimator_rebaseline(EstimatorState &st) { st.first = 1; }
 
-void estimator_update(EstimatorState &st, const SensorSample &in, const Model &m, float *sin_theta,
-                      float *cos_theta)
+/** The frame interval (PIPELINE.md stage 1.3): sets st.dt / st.dt_nominal, and st.first when the
+ *  gap is longer than LINK_LOSS_N periods (re-baseline as after a reset). */
+static inline void frame_interval(EstimatorState &st, uint32_t time_us, const Model &m)
 {
+    const uint32_t diff = time_us - st.prev_time_us; /* wrap-safe */
+    st.prev_time_us = time_us;
+    st.dt = m.dt;
+    st.dt_nominal = 1;
+    if (st.first || diff == 0) return;
+    if (diff > m.loss_span_us) {
+        st.first = 1;
+    } else if (diff != m.period_us || !m.period_exact) {
+        st.dt = (float)diff * 1.0e-6f;
+        st.dt_nominal = 0;
+    }
+}
+
+void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_us, const Model &m,
+                      float *sin_theta, float *cos_theta)
+{
+    frame_interval(st, time_us, m);
     /* theta += wrap_pi(heading - wrap_pi(theta)): re-anchored on the heading every step */
     const float theta_prev = st.theta;
     const float heading = (float)in.heading * HEADING_SCALE;
@@ -53,8 +72,9 @@ void estimator_update(EstimatorState &st, const SensorSample &in, const Model &m
     }
     const int32_t sum0 = (int32_t)(d[0] + d[1] + d[2] + d[3]);
     const int32_t sum1 = (int32_t)((d[1] + d[2]) - (d[0] + d[3]));
-    const float vb0 = m.vel_per_tick * (float)sum0;
-    const float vb1 = m.vel_per_tick * (float)sum1;
+    /* body displacement in ticks (sum0, sum1 exact), rotated to the world with theta_mid below */
+    const float t0 = (float)sum0;
+    const float t1 = (float)sum1;
     /* the body yaw rate sum(J_i2 w_i)/(4 L^2) is not needed: theta' comes from the gyro */
 
     /* theta_mid = theta - h with h = half the increment: a small-angle rotation of (s, c),
@@ -68,11 +88,15 @@ void estimator_update(EstimatorState &st, const SensorSample &in, const Model &m
     } else {
         fault_sincos(heading - h, &s, &c);
     }
-    const float vx = c * vb0 - s * vb1;
-    const float vy = s * vb0 + c * vb1;
-    st.vel[0] = vx;
-    st.vel[1] = vy;
+    const float ux = c * t0 - s * t1; /* world displacement, ticks */
+    const float uy = s * t0 + c * t1;
+    const float per_tick = st.dt_nominal ? m.vel_per_tick : m.dist_per_tick / st.dt;
+    st.vel[0] = per_tick * ux;
+    st.vel[1] = per_tick * uy;
     st.vel[2] = (float)in.gyro_z * GYRO_SCALE;
-    kahan_add(st.x, vx * m.dt);
-    kahan_add(st.y, vy * m.dt);
+    /* x += v dt as a displacement: ticks times the metres per tick in two parts, a 12-bit hi
+     * (exact product for whole ticks) and the rest into the compensation, so neither the rounding
+     * of one float32 constant nor of a repeated product biases the position over a long run */
+    kahan_add2(st.x, ux * m.dist_per_tick_hi12, ux * m.dist_per_tick_lo);
+    kahan_add2(st.y, uy * m.dist_per_tick_hi12, uy * m.dist_per_tick_lo);
 }

@@ -10,6 +10,9 @@ struct EstimatorState {
     float theta;       /* unwrapped */
     float vel[3];      /* world frame x', y', theta' */
     int32_t enc_prev[4];
+    uint32_t prev_time_us; /* time_us of the last frame */
+    float dt;          /* interval the last update used (s): the frames' time_us difference */
+    uint8_t dt_nominal; /* dt == Model.dt exactly (the precomputed per-period constants apply) */
     uint8_t first;     /* next frame only takes the encoder baseline */
 };
 
@@ -24,6 +27,7 @@ struct SensorSample {
 void estimator_reset(EstimatorState &st, const float pose[3]);
 /** Re-baseline the encoders on the next frame, keeping the pose (after link loss). */
 void estimator_rebaseline(EstimatorState &st);
-/** Advance the estimate by one frame; writes sin/cos of the new theta for later stages. */
-void estimator_update(EstimatorState &st, const SensorSample &in, const Model &m, float *sin_theta,
-                      float *cos_theta);
+/** Advance the estimate by the frame stamped time_us; dt = its interval from the last frame
+ *  (1/CTRL_RATE when 0; above LINK_LOSS_N periods: re-baseline). Writes sin/cos of the new theta. */
+void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_us, const Model &m,
+                      float *sin_theta, float *cos_theta);

@@ -38,6 +38,14 @@ static inline void kahan_add(KahanSum &k, float v)
     k.sum = t;
 }
 
+/** Add hi + lo where lo is tiny: lo goes into the compensation (exact to ~1e-12 there), so an
+ *  addend split into an exact part and a small rest is summed without a per-step rounding bias. */
+static inline void kahan_add2(KahanSum &k, float hi, float lo)
+{
+    k.comp -= lo;
+    kahan_add(k, hi);
+}
+
 /** IEEE-754 bits of a float (comparisons on bits cost ~10 AVR cycles, float compares ~60-100). */
 static inline uint32_t f_bits(float x)
 {

@@ -49,6 +49,37 @@ uint8_t params_name(int16_t index, char out[MH_PARAM_NAME_LEN])
     return 1;
 }
 
+/** a * b = p + e exactly (Dekker, Veltkamp split; needs plain IEEE float32 without FMA). */
+static void two_prod(float a, float b, float *p, float *e)
+{
+    const float ca = 4097.0f * a, cb = 4097.0f * b;
+    const float ah = ca - (ca - a), al = a - ah;
+    const float bh = cb - (cb - b), bl = b - bh;
+    *p = a * b;
+    *e = (((ah * bh - *p) + ah * bl) + al * bh) + al * bl;
+}
+
+/** dist_per_tick = (pi/2) r / ENC_CPR (= r/4 * 2 pi / ENC_CPR) to float32, and as a pair hi12 + lo, exact to
+ *  ~1e-14 relative, so the position integral carries no bias from rounding one constant. */
+static void model_dist_per_tick(Model &m, float r, float cpr)
+{
+    const float PIO2_HI = 1.57079637f;     /* float32(pi/2) */
+    const float PIO2_LO = -4.37113883e-8f; /* pi/2 - PIO2_HI */
+    float n, ne;
+    two_prod(PIO2_HI, r, &n, &ne);
+    ne += PIO2_LO * r;
+    const float q = n / cpr;
+    float qp, qe;
+    two_prod(q, cpr, &qp, &qe);
+    const float lo = (((n - qp) - qe) + ne) / cpr;
+    /* hi keeps 12 significant bits, so hi * ticks is exact for up to 4096 ticks a step */
+    const float cq = 4097.0f * q;
+    const float hi = cq - (cq - q);
+    m.dist_per_tick = q;
+    m.dist_per_tick_hi12 = hi;
+    m.dist_per_tick_lo = (q - hi) + lo;
+}
+
 void model_from_params(const Params &p, Model &m)
 {
     const float *v = p.value;
@@ -69,6 +100,9 @@ void model_from_params(const Params &p, Model &m)
     m.dt_gamma_inv[0] = m.dt / v[P_GAMMA_1];
     m.dt_gamma_inv[1] = m.dt / v[P_GAMMA_2];
     m.dt_gamma_inv[2] = m.dt / v[P_GAMMA_3];
+    m.gamma_inv[0] = 1.0f / v[P_GAMMA_1];
+    m.gamma_inv[1] = 1.0f / v[P_GAMMA_2];
+    m.gamma_inv[2] = 1.0f / v[P_GAMMA_3];
     m.lam0[0] = v[P_LAM0_1];
     m.lam0[1] = v[P_LAM0_2];
     m.lam0[2] = v[P_LAM0_3];
@@ -77,6 +111,7 @@ void model_from_params(const Params &p, Model &m)
     m.tau_max = v[P_TAU_MAX];
     m.enc_to_rate = 6.28318530717959f / (v[P_ENC_CPR] * m.dt);
     m.vel_per_tick = 0.25f * m.r * m.enc_to_rate;
+    model_dist_per_tick(m, v[P_R_WHEEL], v[P_ENC_CPR]);
     m.r_quarter = 0.25f * m.r;
     m.r_over_4l = m.r / (4.0f * m.lever);
     m.fric_r = m.r * m.fric;
@@ -91,5 +126,7 @@ void model_from_params(const Params &p, Model &m)
     m.telem_div = (uint16_t)v[P_TELEM_DIV];
     m.link_loss_n = (uint16_t)v[P_LINK_LOSS_N];
     m.period_us = (uint32_t)(1.0e6f / rate);
+    m.loss_span_us = (uint32_t)m.link_loss_n * m.period_us;
+    m.period_exact = ((float)m.period_us * rate == 1.0e6f) ? 1 : 0;
     m.adaptive = v[P_CTRL_MODE] >= 0.5f ? 1 : 0;
 }

@@ -21,12 +21,16 @@ struct Model {
     float k_s;         /* 1/beta^2 (times the gain fault scale) */
     Gain k_pd_gain, k_s_gain; /* the same two, as gains (exponent path when a power of two) */
     float dt_gamma_inv[3]; /* dt / GAMMA_i */
+    float gamma_inv[3];    /* 1 / GAMMA_i (for a frame interval other than dt) */
     float lam0[3];
     float fric;
     float fric_band_r; /* FRIC_DEADBAND * r: compare against J R^T vr without dividing */
     float tau_max;
     float enc_to_rate; /* 2 pi / (ENC_CPR * dt): ticks per step -> rad/s */
     float vel_per_tick; /* r/4 * enc_to_rate: summed ticks -> body velocity */
+    float dist_per_tick; /* r/4 * 2 pi / ENC_CPR: summed ticks -> body displacement */
+    float dist_per_tick_hi12; /* the same to 12 significant bits (ticks * it is exact) */
+    float dist_per_tick_lo; /* the rest: dist_per_tick_hi12 + dist_per_tick_lo ~ exact */
     float r_quarter;   /* r / 4: tau_bar[0:2] -> wheel torque share */
     float r_over_4l;   /* r / (4 L): tau_bar[2] -> wheel torque share */
     float fric_r;      /* r * FRIC: friction compensation as wheel torque */
@@ -36,6 +40,8 @@ struct Model {
     uint16_t telem_div;
     uint16_t link_loss_n;
     uint32_t period_us; /* control period in board microseconds */
+    uint32_t loss_span_us; /* LINK_LOSS_N * period_us: a longer frame gap re-baselines */
+    uint8_t period_exact; /* period_us * 1e-6 is exactly dt's value (1e6 / CTRL_RATE an integer) */
     uint8_t adaptive;  /* CTRL_MODE == 1 */
 };
 

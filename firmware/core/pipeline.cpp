@@ -32,9 +32,11 @@ uint8_t pipeline_step(Pipeline &pl, const Model &m, const StepInput &in, float t
 {
     fault_slow_step();
     ControlInput ci;
-    estimator_update(pl.est, in.sensors, m, &ci.sin_theta, &ci.cos_theta);
+    estimator_update(pl.est, in.sensors, in.time_us, m, &ci.sin_theta, &ci.cos_theta);
     const float p[3] = {pl.est.x.sum, pl.est.y.sum, pl.est.theta};
     ci.p = p;
+    ci.p_lo[0] = -pl.est.x.comp; /* Kahan: the exact sum is sum - comp */
+    ci.p_lo[1] = -pl.est.y.comp;
     ci.v = pl.est.vel;
     ci.pr = in.ref_pos;
     ci.vr = in.ref_vel;
@@ -44,7 +46,7 @@ uint8_t pipeline_step(Pipeline &pl, const Model &m, const StepInput &in, float t
     else for (uint8_t i = 0; i < 3; ++i) lam[i] = m.lam0[i];
     ControlOutput co;
     const uint8_t status = control_stages(pl.ranges, m, in.time_us, ci, lam, co, torque);
-    controller_adapt(pl.adapt, co, m);
+    controller_adapt(pl.adapt, co, m, pl.est.dt, pl.est.dt_nominal);
     for (uint8_t i = 0; i < 3; ++i) {
         pl.tau_bar[i] = co.tau_bar[i];
         pl.s[i] = co.s[i];
@@ -59,6 +61,7 @@ uint8_t pipeline_control(const Pipeline &pl, const Model &m, uint32_t time_us, c
     ControlInput ci;
     fault_sincos(p[2], &ci.sin_theta, &ci.cos_theta);
     ci.p = p;
+    ci.p_lo[0] = ci.p_lo[1] = 0.0f;
     ci.v = v;
     ci.pr = pr;
     ci.vr = vr;

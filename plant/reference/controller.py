@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from typing import NamedTuple, Sequence
+from typing import NamedTuple, Optional, Sequence
 
 from ..params import ControllerParams
 from ..sensors import wrap_pi
@@ -39,8 +39,10 @@ def errors(p, v, pr, vr, ar, k: float):
     return pe, ve, s, v_ref, a_ref
 
 
-def tau_bar(p, v, pr, vr, ar, lambda_hat: Sequence[float], params: ControllerParams) -> ControlOutput:
-    """tau_bar = G0 a_ref + Omega Lambda_hat - s / beta^2, then (AH2) Lambda_hat += dt (-Gamma^-1 Omega^T s)."""
+def tau_bar(p, v, pr, vr, ar, lambda_hat: Sequence[float], params: ControllerParams,
+            dt: Optional[float] = None) -> ControlOutput:
+    """tau_bar = G0 a_ref + Omega Lambda_hat - s / beta^2, then (AH2) Lambda_hat += dt (-Gamma^-1 Omega^T s);
+    dt is the frame interval (default 1/CTRL_RATE)."""
     # errors() and regressor() inlined (same operations in the same order; the tests check they agree)
     k = params.PD_RATIO
     pe0, pe1 = p[0] - pr[0], p[1] - pr[1]
@@ -65,7 +67,8 @@ def tau_bar(p, v, pr, vr, ar, lambda_hat: Sequence[float], params: ControllerPar
           m0 * a1 + a1 * l0 + o11 * l1 - kb * s1,
           j0 * a2 + o21 * l1 + a2 * l2 - kb * s2)
     if params.CTRL_MODE == 1:
-        dt = 1.0 / params.CTRL_RATE
+        if dt is None:
+            dt = 1.0 / params.CTRL_RATE
         lam = (l0 - dt * (a0 * s0 + a1 * s1) / params.GAMMA_1,
                l1 - dt * (o01 * s0 + o11 * s1 + o21 * s2) / params.GAMMA_2,
                l2 - dt * (a2 * s2) / params.GAMMA_3)

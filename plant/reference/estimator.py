@@ -15,12 +15,15 @@ J2 = (-1.0, 1.0, -1.0, 1.0)
 
 
 class EstimatorState(NamedTuple):
-    """Pose (theta unwrapped), world velocity, last encoder counts, and the first-frame flag (immutable)."""
+    """Pose (theta unwrapped), world velocity, last encoder counts, the first-frame flag, the last frame's
+    time_us and the interval dt (s) the last update used (immutable)."""
 
     pos: tuple = (0.0, 0.0, 0.0)
     vel: tuple = (0.0, 0.0, 0.0)
     enc_prev: tuple = (0, 0, 0, 0)
     first: bool = True
+    prev_time_us: int = 0
+    dt: float = 0.0
 
 
 def reset(pose: Sequence[float]) -> EstimatorState:
@@ -33,15 +36,35 @@ def rebaseline(state: EstimatorState) -> EstimatorState:
     return state._replace(vel=(0.0, 0.0, 0.0), first=True)
 
 
+def frame_interval(state: EstimatorState, time_us: int, params: ControllerParams) -> tuple[float, bool]:
+    """(dt, rebaseline) of a frame: the real interval (uint32 time_us difference) / 1e6; 1/CTRL_RATE
+    when the difference is 0, on a first frame, or above LINK_LOSS_N periods (then also re-baseline)."""
+    nominal = 1.0 / params.CTRL_RATE
+    if state.first:
+        return nominal, False
+    diff = (int(time_us) - int(state.prev_time_us)) & 0xFFFFFFFF
+    if diff == 0:
+        return nominal, False
+    if diff > int(params.LINK_LOSS_N) * period_us(params):
+        return nominal, True
+    return diff / 1e6, False
+
+
+def period_us(params: ControllerParams) -> int:
+    """The control period in whole board microseconds (as the firmware's Model.period_us)."""
+    return int(1e6 / params.CTRL_RATE)
+
+
 def _int32_diff(a: int, b: int) -> int:
     d = (a - b) & 0xFFFFFFFF
     return d - (1 << 32) if d >= (1 << 31) else d
 
 
 def update(state: EstimatorState, frame: Mapping, params: ControllerParams) -> EstimatorState:
-    """One estimator step on a HIL_SENSOR_FRAME dict; pure."""
+    """One estimator step on a HIL_SENSOR_FRAME dict; pure. dt is the frame interval (frame_interval)."""
     c = params.constants
-    dt = 1.0 / params.CTRL_RATE
+    t_us = int(frame["time_us"])
+    dt, rebase = frame_interval(state, t_us, params)
     x, y, th_prev = state.pos
     heading = frame["heading"] * c.HEADING_RAD_PER_LSB
     # wrap_pi twice, inlined: remainder to [-pi, pi], then -pi -> pi
@@ -55,8 +78,8 @@ def update(state: EstimatorState, frame: Mapping, params: ControllerParams) -> E
     e = frame["enc"]
     e0, e1, e2, e3 = int(e[0]), int(e[1]), int(e[2]), int(e[3])
     enc = (e0, e1, e2, e3)
-    if state.first:
-        return EstimatorState((x, y, th), (0.0, 0.0, 0.0), enc, False)
+    if state.first or rebase:
+        return EstimatorState((x, y, th), (0.0, 0.0, 0.0), enc, False, t_us, dt)
     omega_gyro = frame["gyro_z"] / c.GYRO_LSB_PER_DPS * math.pi / 180.0
     k = 2.0 * math.pi / params.ENC_CPR / dt
     p0, p1, p2, p3 = state.enc_prev
@@ -70,7 +93,7 @@ def update(state: EstimatorState, frame: Mapping, params: ControllerParams) -> E
     th_mid = th_prev + 0.5 * (th - th_prev)
     cs, sn = math.cos(th_mid), math.sin(th_mid)
     v0, v1 = cs * vb0 - sn * vb1, sn * vb0 + cs * vb1
-    return EstimatorState((x + v0 * dt, y + v1 * dt, th), (v0, v1, omega_gyro), enc, False)
+    return EstimatorState((x + v0 * dt, y + v1 * dt, th), (v0, v1, omega_gyro), enc, False, t_us, dt)
 
 
 def body_rate_from_wheels(w: Sequence[float], params: ControllerParams) -> float:

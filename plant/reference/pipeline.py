@@ -103,7 +103,7 @@ class Pipeline:
         self.est = est = estimator.update(self.est, frame, p)
         pos = est.pos
         vr = frame["ref_vel"]
-        ctl = controller.tau_bar(pos, est.vel, frame["ref_pos"], vr, frame["ref_acc"], self.lambda_hat, p)
+        ctl = controller.tau_bar(pos, est.vel, frame["ref_pos"], vr, frame["ref_acc"], self.lambda_hat, p, est.dt)
         self.lambda_hat = ctl.lambda_hat
         self.s = ctl.s
         if self.range_mm is not None:
