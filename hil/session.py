@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from . import dialect
+from . import __version__, dialect
 from .errors import ConfigError, HandshakeError, LinkTimeout, SessionFailed
 from .params import ParamTable
 from .protocol import FirmwareIdentity, FrameDecoder, FrameEncoder, PARAM_REJECTED_INDEX
@@ -187,21 +187,20 @@ class Session:
             binary = Path(cfg.host_binary or DEFAULT_HOST)
             if not binary.exists():
                 raise ConfigError(f"host build {binary} not found", "build it with 'make'")
-        inner = open_link(cfg.target, elf=cfg.elf or DEFAULT_ELF, host_binary=cfg.host_binary or DEFAULT_HOST,
-                          baud=cfg.baud, clock="monotonic" if cfg.is_realtime else "frame",
-                          reset_on_open=cfg.reset_on_open, boot_delay_s=cfg.boot_delay_s)
-        if cfg.record is not None:
+        if cfg.record is not None:         # first: a bad path fails before anything is started
             from .record import Recorder
 
             Path(cfg.record).parent.mkdir(parents=True, exist_ok=True)
             self.recorder = Recorder(Path(cfg.record), metadata=self._metadata(), flush_interval_s=1.0)
+        self.link = open_link(cfg.target, elf=cfg.elf or DEFAULT_ELF, host_binary=cfg.host_binary or DEFAULT_HOST,
+                              baud=cfg.baud, clock="monotonic" if cfg.is_realtime else "frame",
+                              reset_on_open=cfg.reset_on_open, boot_delay_s=cfg.boot_delay_s)
+        if self.recorder is not None:      # the recorder taps the link, like pyserial's spy://
             rec = self.recorder
             self.link = TapLink(
-                inner,
+                self.link,
                 on_tx=lambda data, host_ns, link_ns: rec.raw("tx", data, host_ns, link_ns),
                 on_rx=lambda ch: rec.raw("rx", ch.data, ch.host_ns, ch.link_ns, ch.cycles))
-        else:
-            self.link = inner
         if self.faults is not None:
             self.link = self.faults.wrap_link(self.link, log=self._log)
 
@@ -213,7 +212,7 @@ class Session:
         meta.update(params=";".join(f"{k}={v}" for k, v in sorted(cfg.params.items())),
                     git_revision=git_revision(), dialect_hash=f"0x{dialect.dialect_hash():08x}",
                     firmware_file=_portable(fw_file or ""), firmware_sha256=file_sha256(fw_file),
-                    rig_version=__import__("hil").__version__)
+                    rig_version=__version__)
         return meta
 
     def _log(self, level: int, text: str) -> None:

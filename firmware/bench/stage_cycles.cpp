@@ -58,8 +58,8 @@ int main(void)
     estimator_update(pl.est, in.sensors, in.time_us, model, &s, &c);
     put_line("estimator_update", board_cycles() - t0);
 
-    const float p[3] = {pl.est.x.sum, pl.est.y.sum, pl.est.theta};
-    ControlInput ci = {p, pl.est.vel, in.ref_pos, in.ref_vel, in.ref_acc, {-pl.est.x.comp, -pl.est.y.comp}, s, c};
+    const float p[3] = {pl.est.x.hi, pl.est.y.hi, pl.est.theta};
+    ControlInput ci = {p, pl.est.vel, in.ref_pos, in.ref_vel, in.ref_acc, {pl.est.x.lo, pl.est.y.lo}, s, c};
     ControlOutput co;
     float lam[3];
     adapt_values(pl.adapt, lam);

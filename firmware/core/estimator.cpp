@@ -19,8 +19,8 @@ static inline void heading_sincos(int16_t lsb, float hf, float *s, float *c)
 
 void estimator_reset(EstimatorState &st, const float pose[3])
 {
-    kahan_set(st.x, pose[0]);
-    kahan_set(st.y, pose[1]);
+    comp_set(st.x, pose[0]);
+    comp_set(st.y, pose[1]);
     st.theta = pose[2];
     st.vel[0] = st.vel[1] = st.vel[2] = 0.0f;
     for (uint8_t i = 0; i < 4; ++i) st.enc_prev[i] = 0;
@@ -95,8 +95,8 @@ void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_
     st.vel[1] = per_tick * uy;
     st.vel[2] = (float)in.gyro_z * GYRO_SCALE;
     /* x += v dt as a displacement: ticks times the metres per tick in two parts, a 12-bit hi
-     * (exact product for whole ticks) and the rest into the compensation, so neither the rounding
+     * (exact product for whole ticks) and the rest into the low part, so neither the rounding
      * of one float32 constant nor of a repeated product biases the position over a long run */
-    kahan_add2(st.x, ux * m.dist_per_tick_hi12, ux * m.dist_per_tick_lo);
-    kahan_add2(st.y, uy * m.dist_per_tick_hi12, uy * m.dist_per_tick_lo);
+    comp_add(st.x, ux * m.dist_per_tick_hi12, ux * m.dist_per_tick_lo);
+    comp_add(st.y, uy * m.dist_per_tick_hi12, uy * m.dist_per_tick_lo);
 }

@@ -4,9 +4,9 @@
 #include "mathf.h"
 #include "params.h"
 
-/** Estimator memory between frames; position is a compensated sum. */
+/** Estimator memory between frames; position is a compensated sum (hi + lo). */
 struct EstimatorState {
-    KahanSum x, y;
+    CompSum x, y;
     float theta;       /* unwrapped */
     float vel[3];      /* world frame x', y', theta' */
     int32_t enc_prev[4];

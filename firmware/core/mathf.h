@@ -38,13 +38,30 @@ static inline void kahan_add(KahanSum &k, float v)
     k.sum = t;
 }
 
-/** Add hi + lo where lo is tiny: lo goes into the compensation (exact to ~1e-12 there), so an
- *  addend split into an exact part and a small rest is summed without a per-step rounding bias. */
-static inline void kahan_add2(KahanSum &k, float hi, float lo)
+/** Compensated sum for a value far larger than its addends (a position 100 m out, growing by
+ *  millimetres): value = hi + lo, where lo collects the exact rounding error of every add
+ *  (Fast2Sum, exact while |hi| >= |addend|), so no per-step rounding can bias it. */
+struct CompSum {
+    float hi;
+    float lo;
+};
+
+static inline void comp_set(CompSum &k, float v)
 {
-    k.comp -= lo;
-    kahan_add(k, hi);
+    k.hi = v;
+    k.lo = 0.0f;
 }
+
+/** Add a + rest, where a is the main part and rest a tiny correction (goes straight into lo). */
+static inline void comp_add(CompSum &k, float a, float rest)
+{
+    const float t = k.hi + a;
+    k.lo += (a - (t - k.hi)) + rest;
+    k.hi = t;
+}
+
+/** hi + lo rounded to float32 (for reporting). */
+static inline float comp_value(const CompSum &k) { return k.hi + k.lo; }
 
 /** IEEE-754 bits of a float (comparisons on bits cost ~10 AVR cycles, float compares ~60-100). */
 static inline uint32_t f_bits(float x)

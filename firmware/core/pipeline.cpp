@@ -33,10 +33,10 @@ uint8_t pipeline_step(Pipeline &pl, const Model &m, const StepInput &in, float t
     fault_slow_step();
     ControlInput ci;
     estimator_update(pl.est, in.sensors, in.time_us, m, &ci.sin_theta, &ci.cos_theta);
-    const float p[3] = {pl.est.x.sum, pl.est.y.sum, pl.est.theta};
+    const float p[3] = {pl.est.x.hi, pl.est.y.hi, pl.est.theta};
     ci.p = p;
-    ci.p_lo[0] = -pl.est.x.comp; /* Kahan: the exact sum is sum - comp */
-    ci.p_lo[1] = -pl.est.y.comp;
+    ci.p_lo[0] = pl.est.x.lo;
+    ci.p_lo[1] = pl.est.y.lo;
     ci.v = pl.est.vel;
     ci.pr = in.ref_pos;
     ci.vr = in.ref_vel;
