@@ -141,6 +141,35 @@ def test_seq_gaps_counted(fw_frame):
     assert tel.seq_gaps - base.seq_gaps == 5
 
 
+def test_duplicated_frame_is_no_gap_and_runs_no_second_step(fw_frame):
+    """The same sensor frame twice on the wire: no 255 seq gaps, no second HIL_ACTUATOR (ignored)."""
+    fw = fw_frame
+    fw.mav.hil_reset_send([0.0, 0.0, 0.0], 0)
+    base = fw.wait_for("HIL_TELEMETRY")
+    frame = fw.mav.hil_sensor_frame_encode(*sensor_frame_args(10_000, ref_pos=(0.1, 0.0, 0.0)))
+    wire = frame.pack(fw.mav)
+    fw.port.write(wire + wire)                 # the same bytes twice: equal seq, id and CRC
+    fw.mav.seq = (fw.mav.seq + 1) % 256
+    fw.mav.hil_sensor_frame_send(*sensor_frame_args(20_000))
+    fw.wait_for("HIL_ACTUATOR", lambda m: m.time_us == 20_000)
+    fw.mav.hil_reset_send([0.0, 0.0, 0.0], 0)
+    tel = fw.wait_for("HIL_TELEMETRY")
+    actuators = [m.time_us for m in fw.messages(0.0) if m.get_type() == "HIL_ACTUATOR"]
+    assert tel.seq_gaps == base.seq_gaps, f"a duplicate counted {tel.seq_gaps - base.seq_gaps} gaps"
+    assert tel.frames_ok - base.frames_ok == 4     # both copies pass framing and CRC
+    assert actuators.count(10_000) == 1, f"{actuators.count(10_000)} replies to one frame sent twice"
+
+
+def test_host_boot_id_differs_per_start(dialect):
+    """HEARTBEAT.custom_mode on the host is a boot id: two starts report different values."""
+    ids = []
+    for _ in range(2):
+        board = HostFirmware.start(dialect, clock="monotonic")
+        ids.append(board.wait_for("HEARTBEAT").custom_mode)
+        assert board.close() == 0
+    assert ids[0] != ids[1] and 0 not in ids
+
+
 def test_non_finite_reference_is_rejected_without_a_step(fw_frame):
     fw = fw_frame
     fw.mav.hil_reset_send([0.0, 0.0, 0.0], 0)

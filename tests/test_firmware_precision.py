@@ -71,7 +71,8 @@ def rect_frames(params: ControllerParams, n_steps: int, origin=(100.0, 30.0), ya
 
 
 def run_both(core, params, frames, pose0):
-    """Both pipelines over frames; worst relative Lambda_hat error per component and worst torque error."""
+    """Both pipelines over frames; worst relative Lambda_hat error per component (relative to the larger
+    of |Lambda_hat| and |LAM0|, as an estimate may cross zero) and worst torque error."""
     core.mh_reset(F3(*pose0))
     ref = Pipeline(params)
     ref.reset(pose0)
@@ -84,7 +85,7 @@ def run_both(core, params, frames, pose0):
         out = ref.step(f)
         pos, vel, lam, tb, s = F3(), F3(), F3(), F3(), F3()
         core.mh_state(pos, vel, lam, tb, s)
-        rel = [abs(a - b) / abs(b) for a, b in zip(lam, out.lambda_hat)]
+        rel = [abs(a - b) / max(abs(b), abs(z)) for a, b, z in zip(lam, out.lambda_hat, params.lam0)]
         worst_lam = np.maximum(worst_lam, rel)
         worst_t = max(worst_t, max(abs(a - b) for a, b in zip(torque, out.torque)))
     return worst_lam, worst_t
@@ -127,20 +128,27 @@ def test_lost_frames_use_the_real_interval(core, params):
 
 
 def test_a_gap_longer_than_link_loss_rebaselines(core, params):
-    """A frame more than LINK_LOSS_N periods after the last: velocity 0, pose kept (as after a link loss)."""
+    """A frame more than LINK_LOSS_N periods after the last re-baselines the encoders: pose and
+    velocity kept, no adaptation on that step (a zero velocity would be a huge error AH2 integrates)."""
     frames = rect_frames(params, 400)
     pose0 = tuple(frames[0]["ref_pos"])
     core.mh_reset(F3(*pose0))
     ref = Pipeline(params)
     ref.reset(pose0)
+    gap_end = 100 + int(params.LINK_LOSS_N) + 1
+    lam_before = None
     for k, f in enumerate(frames):
-        if 100 <= k < 100 + int(params.LINK_LOSS_N) + 1:
+        if 100 <= k < gap_end:
             continue
         core.mh_step(f["time_us"], F3(*f["ref_pos"]), F3(*f["ref_vel"]), F3(*f["ref_acc"]), I4(*f["enc"]),
                      S3(*f["acc"]), f["gyro_z"], f["heading"], F4(), ctypes.byref(ctypes.c_uint8()))
         out = ref.step(f)
         pos, vel, lam, tb, s = F3(), F3(), F3(), F3(), F3()
         core.mh_state(pos, vel, lam, tb, s)
-        if k == 100 + int(params.LINK_LOSS_N) + 1:
-            assert tuple(vel) == (0.0, 0.0, 0.0) and out.est_vel == (0.0, 0.0, 0.0)
+        if k == 99:
+            lam_before, vel_before = tuple(lam), tuple(vel)
+        if k == gap_end:
+            assert tuple(lam) == lam_before and tuple(vel) == vel_before
+            assert math.hypot(vel[0], vel[1]) > 0.1
         assert max(abs(a - b) for a, b in zip(pos, out.est_pos)) < 1e-4
+        assert max(abs(a - b) for a, b in zip(vel, out.est_vel)) < 1e-5

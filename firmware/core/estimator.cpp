@@ -26,9 +26,10 @@ void estimator_reset(EstimatorState &st, const float pose[3])
     for (uint8_t i = 0; i < 4; ++i) st.enc_prev[i] = 0;
     st.prev_time_us = 0;
     st.first = 1;
+    st.rebased = 0;
 }
 
-void estimator_rebaseline(EstimatorState &st) { st.first = 1; }
+void estimator_rebaseline(EstimatorState &st) { st.first = 2; }
 
 /** The frame interval (PIPELINE.md stage 1.3): sets st.dt / st.dt_nominal, and st.first when the
  *  gap is longer than LINK_LOSS_N periods (re-baseline as after a reset). */
@@ -38,9 +39,10 @@ static inline void frame_interval(EstimatorState &st, uint32_t time_us, const Mo
     st.prev_time_us = time_us;
     st.dt = m.dt;
     st.dt_nominal = 1;
+    st.rebased = 0;
     if (st.first || diff == 0) return;
     if (diff > m.loss_span_us) {
-        st.first = 1;
+        st.first = 2;
     } else if (diff != m.period_us || !m.period_exact) {
         st.dt = (float)diff * 1.0e-6f;
         st.dt_nominal = 0;
@@ -57,10 +59,13 @@ void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_
     st.theta = theta_prev + wrap_pi(heading - wrap_pi(theta_prev));
     /* sin/cos of theta from the heading sample (theta = heading modulo 2 pi) */
     heading_sincos(in.heading, heading, sin_theta, cos_theta);
-    if (st.first) { /* only the encoder baseline (and theta by the rule above); velocity 0 */
+    if (st.first) { /* only the encoder baseline (and theta by the rule above) */
         for (uint8_t i = 0; i < 4; ++i) st.enc_prev[i] = in.enc[i];
+        /* after a reset the robot is taken at rest; a re-baseline keeps the last velocity (a
+         * zero velocity there would be a huge tracking error that AH2 integrates) */
+        if (st.first == 2) st.rebased = 1;
+        else st.vel[0] = st.vel[1] = st.vel[2] = 0.0f;
         st.first = 0;
-        st.vel[0] = st.vel[1] = st.vel[2] = 0.0f;
         return;
     }
     /* integer tick sums first (exact), then one conversion each: the pseudo-inverse of J

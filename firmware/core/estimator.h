@@ -13,7 +13,8 @@ struct EstimatorState {
     uint32_t prev_time_us; /* time_us of the last frame */
     float dt;          /* interval the last update used (s): the frames' time_us difference */
     uint8_t dt_nominal; /* dt == Model.dt exactly (the precomputed per-period constants apply) */
-    uint8_t first;     /* next frame only takes the encoder baseline */
+    uint8_t first;     /* next frame only takes the encoder baseline: 1 after a reset, 2 re-baseline */
+    uint8_t rebased;   /* the last update re-baselined (velocity kept, not measured) */
 };
 
 /** The sensor part of one HIL_SENSOR_FRAME. */
@@ -25,7 +26,7 @@ struct SensorSample {
 
 /** Set the pose, clear velocity and mark the next frame as the first (HIL_RESET). */
 void estimator_reset(EstimatorState &st, const float pose[3]);
-/** Re-baseline the encoders on the next frame, keeping the pose (after link loss). */
+/** Re-baseline the encoders on the next frame, keeping pose and velocity (after link loss). */
 void estimator_rebaseline(EstimatorState &st);
 /** Advance the estimate by the frame stamped time_us; dt = its interval from the last frame
  *  (1/CTRL_RATE when 0; above LINK_LOSS_N periods: re-baseline). Writes sin/cos of the new theta. */

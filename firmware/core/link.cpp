@@ -51,10 +51,18 @@ uint8_t link_feed(Link &l, uint8_t byte)
         ++l.count.rejected;
         return 0;
     }
-    if (l.have_seq) l.count.seq_gaps += (uint8_t)(l.rx.seq - l.last_seq - 1);
+    ++l.count.frames_ok;
+    if (l.have_seq && l.rx.seq == l.last_seq) {
+        /* the same seq again: not a gap. The very same frame again (a duplicate from the link):
+         * ignored, so a duplicated sensor frame runs no second control step */
+        if (l.rx.msgid == l.last_msgid && l.rx.checksum == l.last_checksum) return 0;
+    } else if (l.have_seq) {
+        l.count.seq_gaps += (uint8_t)(l.rx.seq - l.last_seq - 1);
+    }
     l.last_seq = l.rx.seq;
     l.have_seq = 1;
-    ++l.count.frames_ok;
+    l.last_msgid = l.rx.msgid;
+    l.last_checksum = l.rx.checksum;
     l.last_frame_bytes = link_wire_len(l.rx);
     return 1;
 }

@@ -20,6 +20,8 @@ struct Link {
     LinkCounters count;
     uint8_t last_seq;
     uint8_t have_seq;
+    uint32_t last_msgid;   /* id and CRC of the last valid frame: with an equal seq, a duplicate */
+    uint16_t last_checksum;
     uint8_t overrun_seen;  /* parser's buffer_overrun counter at the last look */
     uint16_t last_frame_bytes; /* wire length of the last accepted frame */
     uint8_t rx_signed;     /* l.rx carried a valid signature (see signing.h) */
@@ -29,7 +31,8 @@ struct Link {
 /** Fresh parser and counters. */
 void link_init(Link &l);
 /** Feed one byte; returns 1 when l.rx holds a valid frame (CRC ok, known id, sane length, and
- *  if signed, a right signature with a fresh timestamp: then l.rx_signed is 1). */
+ *  if signed, a right signature with a fresh timestamp: then l.rx_signed is 1). A duplicate (same
+ *  seq, id and CRC as the last valid frame) counts in frames_ok but is not returned (ignored). */
 uint8_t link_feed(Link &l, uint8_t byte);
 /** Count a well-framed message the application rejects (wrong target, non-finite values);
  *  it stays counted in frames_ok, which counts framing only. */

@@ -8,11 +8,16 @@ static const float MH_PI = 3.14159265358979f;
 static const float MH_TWO_PI = 6.28318530717959f;
 static const float MH_INV_TWO_PI = 0.159154943091895f;
 
-/** Wrap an angle to (-pi, pi]. */
+static const float MH_TWO_PI_LO = -1.7484555e-7f; /* 2 pi - MH_TWO_PI: 2 pi = MH_TWO_PI + MH_TWO_PI_LO */
+
+/** Wrap an angle to (-pi, pi], with 2 pi as a two-part constant: for one turn a - MH_TWO_PI is
+ *  exact (Sterbenz), so a wrap adds no 1.7e-7 rad bias (the float32 error of 2 pi) to an
+ *  unwrapped heading that keeps it from then on. */
 static inline float wrap_pi(float a)
 {
     if (a > -MH_PI && a <= MH_PI) return a;
-    return a - MH_TWO_PI * ceilf((a - MH_PI) * MH_INV_TWO_PI);
+    const float n = ceilf((a - MH_PI) * MH_INV_TWO_PI);
+    return (a - n * MH_TWO_PI) - n * MH_TWO_PI_LO;
 }
 
 /** True when x is neither NaN nor infinite (valid without -ffast-math). */

@@ -46,7 +46,7 @@ uint8_t pipeline_step(Pipeline &pl, const Model &m, const StepInput &in, float t
     else for (uint8_t i = 0; i < 3; ++i) lam[i] = m.lam0[i];
     ControlOutput co;
     const uint8_t status = control_stages(pl.ranges, m, in.time_us, ci, lam, co, torque);
-    controller_adapt(pl.adapt, co, m, pl.est.dt, pl.est.dt_nominal);
+    if (!pl.est.rebased) controller_adapt(pl.adapt, co, m, pl.est.dt, pl.est.dt_nominal);
     for (uint8_t i = 0; i < 3; ++i) {
         pl.tau_bar[i] = co.tau_bar[i];
         pl.s[i] = co.s[i];

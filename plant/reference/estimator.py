@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import math
+import struct
+from functools import lru_cache
 from typing import Mapping, NamedTuple, Sequence
 
 from ..params import ControllerParams
@@ -24,6 +26,8 @@ class EstimatorState(NamedTuple):
     first: bool = True
     prev_time_us: int = 0
     dt: float = 0.0
+    keep_vel: bool = False     # the pending first frame is a re-baseline: keep the velocity
+    rebased: bool = False      # the last update re-baselined (no velocity measured: no adaptation)
 
 
 def reset(pose: Sequence[float]) -> EstimatorState:
@@ -32,8 +36,8 @@ def reset(pose: Sequence[float]) -> EstimatorState:
 
 
 def rebaseline(state: EstimatorState) -> EstimatorState:
-    """After a link loss: keep the pose, take a new encoder baseline on the next frame."""
-    return state._replace(vel=(0.0, 0.0, 0.0), first=True)
+    """After a link loss: keep pose and velocity, take a new encoder baseline on the next frame."""
+    return state._replace(first=True, keep_vel=True)
 
 
 def frame_interval(state: EstimatorState, time_us: int, params: ControllerParams) -> tuple[float, bool]:
@@ -53,6 +57,12 @@ def frame_interval(state: EstimatorState, time_us: int, params: ControllerParams
 def period_us(params: ControllerParams) -> int:
     """The control period in whole board microseconds (as the firmware's Model.period_us)."""
     return int(1e6 / params.CTRL_RATE)
+
+
+@lru_cache(maxsize=64)
+def as_float32(x: float) -> float:
+    """x rounded to float32: the value the firmware holds for a parameter (PARAM_SET carries float32)."""
+    return struct.unpack("<f", struct.pack("<f", x))[0]
 
 
 def _int32_diff(a: int, b: int) -> int:
@@ -79,15 +89,18 @@ def update(state: EstimatorState, frame: Mapping, params: ControllerParams) -> E
     e0, e1, e2, e3 = int(e[0]), int(e[1]), int(e[2]), int(e[3])
     enc = (e0, e1, e2, e3)
     if state.first or rebase:
-        return EstimatorState((x, y, th), (0.0, 0.0, 0.0), enc, False, t_us, dt)
+        keep = rebase or state.keep_vel
+        return EstimatorState((x, y, th), state.vel if keep else (0.0, 0.0, 0.0), enc, False, t_us, dt, False, keep)
     omega_gyro = frame["gyro_z"] / c.GYRO_LSB_PER_DPS * math.pi / 180.0
-    k = 2.0 * math.pi / params.ENC_CPR / dt
+    # the wheel radius and counts per revolution as the firmware holds them (float32): their
+    # rounding would otherwise show as a scale difference growing with the distance travelled
+    r = as_float32(params.R_WHEEL)
+    k = 2.0 * math.pi / as_float32(params.ENC_CPR) / dt
     p0, p1, p2, p3 = state.enc_prev
     d0, d1, d2, d3 = e0 - p0, e1 - p1, e2 - p2, e3 - p3
     if not (_I32_LO <= d0 <= _I32_HI and _I32_LO <= d1 <= _I32_HI and _I32_LO <= d2 <= _I32_HI and _I32_LO <= d3 <= _I32_HI):
         d0, d1, d2, d3 = _int32_diff(e0, p0), _int32_diff(e1, p1), _int32_diff(e2, p2), _int32_diff(e3, p3)
     w0, w1, w2, w3 = d0 * k, d1 * k, d2 * k, d3 * k
-    r = params.R_WHEEL
     vb0 = r * (w0 + w1 + w2 + w3) / 4.0
     vb1 = r * (-w0 + w1 + w2 - w3) / 4.0
     th_mid = th_prev + 0.5 * (th - th_prev)

@@ -104,7 +104,8 @@ class Pipeline:
         pos = est.pos
         vr = frame["ref_vel"]
         ctl = controller.tau_bar(pos, est.vel, frame["ref_pos"], vr, frame["ref_acc"], self.lambda_hat, p, est.dt)
-        self.lambda_hat = ctl.lambda_hat
+        if not est.rebased:          # a re-baselined step measured no velocity: no adaptation
+            self.lambda_hat = ctl.lambda_hat
         self.s = ctl.s
         if self.range_mm is not None:
             g = guard.apply(ctl.tau_bar, pos[2], self.range_mm, guard.ranges_age_s(frame["time_us"], self.range_time_us), p)

@@ -26,6 +26,7 @@ struct HostBoard {
     bool slave_seen_open = false;
     bool hung_up = false;
     unsigned long tx_dropped = 0;
+    uint32_t boot_id = 0; /* 0 until first asked */
 };
 
 HostBoard g_board;
@@ -162,7 +163,24 @@ uint16_t board_stack_high_water(void) { return 0; }
 
 uint16_t board_sram_static(void) { return 0; }
 
-uint32_t board_boot_count(void) { return 1; }
+/** The host's boot id: a hash of the process id and the wall-clock start time (ns), fixed for the
+ *  life of the process and different for every start in practice (never 0), so the rig sees a
+ *  restart of the host build as a change of HEARTBEAT.custom_mode as it does a board reset. */
+uint32_t board_boot_count(void)
+{
+    if (g_board.boot_id == 0) {
+        struct timespec ts;
+        clock_gettime(CLOCK_REALTIME, &ts);
+        uint64_t z = ((uint64_t)ts.tv_sec * 1000000000ULL + (uint64_t)ts.tv_nsec) ^ ((uint64_t)getpid() << 40);
+        z += 0x9E3779B97F4A7C15ULL; /* splitmix64 finaliser */
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+        z ^= z >> 31;
+        const uint32_t id = (uint32_t)(z ^ (z >> 32));
+        g_board.boot_id = id != 0 ? id : 1;
+    }
+    return g_board.boot_id;
+}
 
 void board_sensor_time(uint32_t time_us) { g_board.frame_time_us = time_us; }
 
