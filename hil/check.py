@@ -329,6 +329,45 @@ def tracking_figures(run: RunData) -> dict:
             "rms_heading_error_deg": math.degrees(math.sqrt(th2 / n))}
 
 
+def session_config_of(run: RunData, elf: Path, until_s: float | None, record: Path):
+    """The SessionConfig a recording was made with (its hil.session metadata), on another ELF."""
+    from .session import SessionConfig
+
+    m = run.session
+    if not m.get("scenario"):
+        raise CheckError("the recording has no hil.session metadata to re-run it from",
+                         "check a recording made by hil run or hil golden")
+
+    def num(key, cast=float, default=None):
+        v = m.get(key, "None")
+        return default if v in ("", "None") else cast(v)
+
+    params = dict(kv.split("=", 1) for kv in m.get("params", "").split(";") if "=" in kv)
+    duration = num("duration_s")
+    if until_s is not None:
+        duration = min(duration, until_s) if duration else until_s
+    return SessionConfig(target="sim", scenario=m["scenario"], controller=m.get("controller", "ah2"),
+                         uncertainty=num("uncertainty", float, 0.2), variation=m.get("variation", "const"),
+                         rate_hz=num("rate_hz", float, 100.0), baud=num("baud", int, 500000),
+                         duration_s=duration, seed=num("seed", int, 1), elf=elf, record=record,
+                         params={k: float(v) for k, v in params.items()}, reference=False)
+
+
+def closed_loop_tracking(src: RunData, elf: Path, until_s: float | None, notes: list[str]) -> dict:
+    """Tracking figures of ``elf`` in a closed-loop simavr session with the recording's settings."""
+    from .session import Session
+
+    with tempfile.TemporaryDirectory(prefix="hil-check-loop-") as tmp:
+        cfg = session_config_of(src, elf, until_s, Path(tmp) / "loop.mcap")
+        try:
+            res = Session(cfg).run()
+        except HilError as exc:
+            raise CheckError(f"the closed-loop re-run of {elf} failed: {exc.problem}", exc.fix) from None
+        notes.append(f"tracking: closed-loop re-run of {elf} ({cfg.scenario}, {cfg.controller}, "
+                     f"{res.metrics.get('sim_s', 0):.1f} s, seed {cfg.seed})")
+        return tracking_figures(load_run(Path(tmp) / "loop.mcap"))
+
+
 def figures(run: RunData, tol: Tolerances, elf: Path | None = None) -> dict:
     """All figures of one recording."""
     return {"numerics": numerics_figures(run, tol), "timing": timing_figures(run),
@@ -532,7 +571,9 @@ def run_check(cfg: CheckConfig) -> CheckReport:
         fig = figures(run, tol, Path(cfg.firmware) if cfg.firmware else None)
         if cfg.firmware is not None:
             src = load_run(Path(cfg.file))
-            fig["tracking"] = {"available": False}
+            # the replay is open loop (the plant does not answer it): tracking comes from a fresh
+            # closed-loop session of the new build with the recording's own settings
+            fig["tracking"] = closed_loop_tracking(src, Path(cfg.firmware), cfg.until_s, notes)
             if src.truncated:
                 fig["run"]["truncated"] = True
                 fig["run"]["damage"] = src.damage

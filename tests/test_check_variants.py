@@ -60,6 +60,11 @@ def test_changed_gain_is_a_numerics_regression(variant_elfs, golden):
     failing = _failing(rep, "numerics")
     assert "numerics.torque.max_abs" in failing and "numerics.torque.max_rel" in failing
     assert "timing.step_cycles_max_vs_baseline" not in _failing(rep, "timing")   # same step cost
+    # the closed-loop re-run of the altered build is there, and a quarter of the gain tracks worse
+    tracking = {i.name: i for i in rep.items if i.group == "tracking"}
+    assert "tracking.rms_position_error_m_vs_baseline" in tracking
+    assert tracking["tracking.rms_position_error_m_vs_baseline"].value > rep.baseline_figures["tracking"][
+        "rms_position_error_m"]
 
 
 def test_cheap_trig_is_a_ulp_regression(variant_elfs, golden):
