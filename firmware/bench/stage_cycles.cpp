@@ -70,14 +70,21 @@ int main(void)
     controller_adapt(pl.adapt, co, model, pl.est.dt, pl.est.dt_nominal);
     put_line("controller_adapt", board_cycles() - t0);
     t0 = board_cycles();
-    const uint8_t gs = guard_apply(pl.ranges, 0, s, c, model, co.tau_bar);
+    float tb[2];
+    to_body(s, c, co.tau_bar, tb);
+    put_line("to_body", board_cycles() - t0);
+    t0 = board_cycles();
+    const uint8_t gs = guard_apply(pl.ranges, 0, model, tb);
     put_line("guard_apply_off", board_cycles() - t0);
     t0 = board_cycles();
-    allocation_wheel_torques(co.tau_bar, in.ref_vel, s, c, model, torque);
+    allocation_wheel_torques(tb, co.tau_bar[2], in.ref_vel, s, c, model, torque);
     put_line("allocation", board_cycles() - t0);
     t0 = board_cycles();
     fault_sincos(p[2], &s, &c);
     put_line("sincos", board_cycles() - t0);
+    t0 = board_cycles();
+    mh_sincos_heading((int16_t)(in.sensors.heading + 20000), &s, &c);
+    put_line("sincos_heading", board_cycles() - t0);
     /* single float operations on operands read from volatiles (minus "empty", the timer read) */
     volatile float a = 0.3f, b = 0.7f, big = 3.1f, tiny = 1.3e-6f, near = 0.29999f;
     t0 = board_cycles();

@@ -14,13 +14,11 @@ static inline void wheel_pattern(float b0, float b1, float l, float out[4])
     out[3] = q + l;
 }
 
-uint8_t allocation_wheel_torques(const float tau_bar[3], const float vr[3], float sin_theta,
+uint8_t allocation_wheel_torques(const float tb[2], float tau_bar2, const float vr[3], float sin_theta,
                                  float cos_theta, const Model &m, float torque[4])
 {
     const float sn = sin_theta, cs = cos_theta;
-    const float tb0 = m.r_quarter * tau_bar[0];
-    const float tb1 = m.r_quarter * tau_bar[1];
-    wheel_pattern(cs * tb0 + sn * tb1, cs * tb1 - sn * tb0, m.r_over_4l * tau_bar[2], torque);
+    wheel_pattern(m.r_quarter * tb[0], m.r_quarter * tb[1], m.r_over_4l * tau_bar2, torque);
 
     /* r times the desired wheel rates, J R^T vr, against deadband * r */
     float wd_r[4];

@@ -3,12 +3,13 @@
 
 void adapt_reset(AdaptState &a, const Model &m)
 {
-    for (uint8_t i = 0; i < 3; ++i) kahan_set(a.lam[i], m.lam0[i]);
+    for (uint8_t i = 0; i < 3; ++i) lazy_set(a.lam[i], m.lam0[i]);
+    a.since_fold = 0;
 }
 
 void adapt_values(const AdaptState &a, float out[3])
 {
-    for (uint8_t i = 0; i < 3; ++i) out[i] = a.lam[i].sum;
+    for (uint8_t i = 0; i < 3; ++i) out[i] = lazy_value(a.lam[i]);
 }
 
 void controller_tau_bar(const ControlInput &in, const float lam[3], const Model &m, ControlOutput &out)
@@ -62,7 +63,11 @@ void controller_adapt(AdaptState &a, const ControlOutput &out, const Model &m, f
     const float g2 = om[2][2] * s[2];
     float k[3];
     for (uint8_t i = 0; i < 3; ++i) k[i] = dt_nominal ? m.dt_gamma_inv[i] : dt * m.gamma_inv[i];
-    kahan_add(a.lam[0], -k[0] * g0);
-    kahan_add(a.lam[1], -k[1] * g1);
-    kahan_add(a.lam[2], -k[2] * g2);
+    lazy_add(a.lam[0], -k[0] * g0);
+    lazy_add(a.lam[1], -k[1] * g1);
+    lazy_add(a.lam[2], -k[2] * g2);
+    /* one component folded per step, on steps 0, 1, 2 of every ADAPT_FOLD_EVERY (so no step pays
+     * for all three) */
+    if (a.since_fold < 3) lazy_fold(a.lam[a.since_fold]);
+    if (++a.since_fold >= ADAPT_FOLD_EVERY) a.since_fold = 0;
 }

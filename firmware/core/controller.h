@@ -3,9 +3,13 @@
 #include "mathf.h"
 #include "params.h"
 
+/** Adaptation steps between folds of each compensated sum's low part (>= 3). */
+static const uint8_t ADAPT_FOLD_EVERY = 16;
+
 /** The adaptive estimate Lambda_hat = [m_p, m_p l, I_p + 2 m_p l^2], compensated sums. */
 struct AdaptState {
-    KahanSum lam[3];
+    LazySum lam[3];
+    uint8_t since_fold; /* step within the fold period: component i folds on step i */
 };
 
 /** Inputs of one controller evaluation (pose/velocity estimate and the reference). */

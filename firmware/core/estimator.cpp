@@ -13,8 +13,31 @@ static inline void heading_sincos(int16_t lsb, float hf, float *s, float *c)
     (void)lsb;
     fault_sincos(hf, s, c);
 #else
-    mh_sincos_heading(lsb, hf, s, c);
+    (void)hf;
+    mh_sincos_heading(lsb, s, c);
 #endif
+}
+
+/** d (a difference of two headings, in (-2 pi, 2 pi)) wrapped to (-pi, pi]; a wrap counts one
+ *  turn up (the heading crossed pi upwards) or down. */
+static inline float wrap_turn(float d, int16_t *turns)
+{
+    const uint32_t u = f_bits(d);
+    if ((u & F_ABS) < MH_PI_BITS || u == MH_PI_BITS) return d;
+    if (u & F_SIGN) {
+        ++*turns;
+        return (d + MH_TWO_PI) + MH_TWO_PI_LO;
+    }
+    --*turns;
+    return (d - MH_TWO_PI) - MH_TWO_PI_LO;
+}
+
+/** theta - turns 2 pi (2 pi in two parts, as wrap_pi); nothing to subtract at turns 0. */
+static inline float minus_turns(float theta, int16_t turns)
+{
+    if (turns == 0) return theta;
+    const float t = (float)turns;
+    return (theta - t * MH_TWO_PI) - t * MH_TWO_PI_LO;
 }
 
 void estimator_reset(EstimatorState &st, const float pose[3])
@@ -22,6 +45,7 @@ void estimator_reset(EstimatorState &st, const float pose[3])
     comp_set(st.x, pose[0]);
     comp_set(st.y, pose[1]);
     st.theta = pose[2];
+    st.turns = 0;
     st.vel[0] = st.vel[1] = st.vel[2] = 0.0f;
     for (uint8_t i = 0; i < 4; ++i) st.enc_prev[i] = 0;
     st.prev_time_us = 0;
@@ -53,10 +77,20 @@ void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_
                       float *sin_theta, float *cos_theta)
 {
     frame_interval(st, time_us, m);
-    /* theta += wrap_pi(heading - wrap_pi(theta)): re-anchored on the heading every step */
-    const float theta_prev = st.theta;
+    /* theta += wrap_pi(heading - wrap_pi(theta)) (PIPELINE.md 1.1): re-anchored on the heading
+     * every step (theta's own float32 roundings never accumulate). wrap_pi(theta) is theta -
+     * turns 2 pi with the whole turns counted as the heading wraps, so a many-turn theta needs
+     * no general wrap (ceilf and a division) in the step */
     const float heading = (float)in.heading * HEADING_SCALE;
-    st.theta = theta_prev + wrap_pi(heading - wrap_pi(theta_prev));
+    float increment;
+    if (st.first) { /* from the reset pose, or the kept theta on a re-baseline */
+        increment = wrap_pi(heading - wrap_pi(st.theta));
+        st.theta += increment;
+        st.turns = (int16_t)lrintf((st.theta - heading) * MH_INV_TWO_PI);
+    } else {
+        increment = wrap_turn(heading - minus_turns(st.theta, st.turns), &st.turns);
+        st.theta += increment;
+    }
     /* sin/cos of theta from the heading sample (theta = heading modulo 2 pi) */
     heading_sincos(in.heading, heading, sin_theta, cos_theta);
     if (st.first) { /* only the encoder baseline (and theta by the rule above) */
@@ -83,12 +117,12 @@ void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_
     /* the body yaw rate sum(J_i2 w_i)/(4 L^2) is not needed: theta' comes from the gyro */
 
     /* theta_mid = theta - h with h = half the increment: a small-angle rotation of (s, c),
-     * nothing at all when the heading did not change */
-    const float theta_mid = theta_prev + f_half(st.theta - theta_prev);
-    const float h = st.theta - theta_mid;
+     * nothing at all when the heading did not change (compares on the float bits) */
+    const float h = f_half(increment);
+    const uint32_t h_abs = f_bits(h) & F_ABS;
     float s = *sin_theta, c = *cos_theta;
-    if (h == 0.0f) {
-    } else if (fabsf(h) <= MH_SMALL_ANGLE) {
+    if (h_abs == 0) {
+    } else if (h_abs <= f_bits(MH_SMALL_ANGLE)) {
         mh_rotate_back(*sin_theta, *cos_theta, h, &s, &c);
     } else {
         fault_sincos(heading - h, &s, &c);

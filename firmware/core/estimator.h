@@ -8,6 +8,7 @@
 struct EstimatorState {
     CompSum x, y;
     float theta;       /* unwrapped */
+    int16_t turns;     /* whole turns in theta: theta - turns 2 pi is within (-pi, pi] (to rounding) */
     float vel[3];      /* world frame x', y', theta' */
     int32_t enc_prev[4];
     uint32_t prev_time_us; /* time_us of the last frame */

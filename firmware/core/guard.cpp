@@ -1,8 +1,8 @@
 /* Stage 3: remove force toward a near wall and push back in proportion to the intrusion.
- * Worked in the body frame (one rotation there and back when a ranger acts), where the
- * rangers' bearings (0, pi, +-pi/2) are axes: the projection and push-back are single adds. */
+ * Worked in the body frame (the caller rotates tau_bar there once, for allocation too), where
+ * the rangers' bearings (0, pi, +-pi/2) are axes: the projection and push-back are single adds. */
 #include "guard.h"
-#include <math.h>
+#include "mathf.h"
 #include "params_gen.h"
 
 void ranges_clear(RangesState &r)
@@ -19,32 +19,30 @@ void ranges_store(RangesState &r, uint32_t time_us, const uint16_t range_mm[MH_R
     r.seen = 1;
 }
 
-/** A ranger's bearing in the body frame: along +-x or +-y (no multiplies), or general. */
-struct Bearing {
-    float bc, bs;   /* cos, sin of the bearing */
-    int8_t axis;    /* 0: +-x, 1: +-y, -1: general */
-    int8_t sign;    /* +1 or -1 along the axis */
-};
-
-static Bearing bearing_of(uint8_t i)
+/* A ranger's bearing in the body frame: along +-x (axis 0) or +-y (axis 1), where the guard
+ * needs no multiplies, or general (-1); solved at compile time from the generated table. */
+static constexpr float abs_c(float x) { return x < 0.0f ? -x : x; }
+/* cos(pi/2) = 6e-17 in the table: an axis is exact to 1e-16 */
+static constexpr int8_t axis_of(uint8_t i)
 {
-    Bearing b;
-    b.bc = MH_RANGER_COS_B[i];
-    b.bs = MH_RANGER_SIN_B[i];
-    b.axis = -1;
-    b.sign = 1;
-    if (fabsf(b.bs) < 1.0e-6f) { /* cos(pi/2) = 6e-17 in the table: the axis is exact to 1e-16 */
-        b.axis = 0;
-        b.sign = b.bc > 0.0f ? 1 : -1;
-    } else if (fabsf(b.bc) < 1.0e-6f) {
-        b.axis = 1;
-        b.sign = b.bs > 0.0f ? 1 : -1;
-    }
-    return b;
+    return abs_c(MH_RANGER_SIN_B[i]) < 1.0e-6f ? 0 : abs_c(MH_RANGER_COS_B[i]) < 1.0e-6f ? 1 : -1;
+}
+static constexpr int8_t sign_of(uint8_t i)
+{
+    return axis_of(i) == 0 ? (MH_RANGER_COS_B[i] > 0.0f ? 1 : -1)
+                           : axis_of(i) == 1 ? (MH_RANGER_SIN_B[i] > 0.0f ? 1 : -1) : 1;
+}
+static_assert(MH_RANGER_COUNT == 6, "RANGER_AXIS / RANGER_SIGN list six rangers");
+static constexpr int8_t RANGER_AXIS[MH_RANGER_COUNT] = {axis_of(0), axis_of(1), axis_of(2), axis_of(3), axis_of(4), axis_of(5)};
+static constexpr int8_t RANGER_SIGN[MH_RANGER_COUNT] = {sign_of(0), sign_of(1), sign_of(2), sign_of(3), sign_of(4), sign_of(5)};
+
+void to_body(float sin_theta, float cos_theta, const float tau_bar[2], float tb[2])
+{
+    tb[0] = cos_theta * tau_bar[0] + sin_theta * tau_bar[1];
+    tb[1] = cos_theta * tau_bar[1] - sin_theta * tau_bar[0];
 }
 
-uint8_t guard_apply(const RangesState &r, uint32_t now_us, float sin_theta, float cos_theta,
-                    const Model &m, float tau_bar[3])
+__attribute__((noinline)) uint8_t guard_apply(const RangesState &r, uint32_t now_us, const Model &m, float tb[2])
 {
     if (!r.seen) return 0;
     if ((uint32_t)(now_us - r.time_us) > m.range_timeout_us) return GUARD_RANGES_STALE;
@@ -52,36 +50,28 @@ uint8_t guard_apply(const RangesState &r, uint32_t now_us, float sin_theta, floa
      * mm whose float distance mm * 0.001 is not below GUARD_DIST) */
     const uint16_t hi = m.guard_mm_limit < MH_RANGE_NO_ECHO ? m.guard_mm_limit : (uint16_t)MH_RANGE_NO_ECHO;
     uint8_t status = 0;
-    float tb[2]; /* tau_bar[0:2] in the body frame, where a ranger's direction is constant */
     for (uint8_t i = 0; i < MH_RANGER_COUNT; ++i) {
         const uint16_t mm = r.range_mm[i];
         if (mm < MH_RANGE_MIN_MM || mm >= hi) continue;
-        if (!status) {
-            tb[0] = cos_theta * tau_bar[0] + sin_theta * tau_bar[1];
-            tb[1] = cos_theta * tau_bar[1] - sin_theta * tau_bar[0];
-            status = GUARD_BOUNDARY;
-        }
-        const float dist = (float)mm * 0.001f;
-        const float back = m.guard_gain * (m.guard_dist - dist);
-        const Bearing b = bearing_of(i);
-        if (b.axis >= 0) {
-            float &t = tb[(uint8_t)b.axis];
-            const float push = b.sign > 0 ? t : -t;
-            if (push > 0.0f) t = 0.0f; /* t - push u = 0 along the axis */
-            t = b.sign > 0 ? t - back : t + back;
+        status = GUARD_BOUNDARY;
+        /* GUARD_GAIN (GUARD_DIST - mm / 1000) with both products solved once */
+        const float back = m.guard_back0 - m.guard_gain_mm * (float)mm;
+        const int8_t axis = RANGER_AXIS[i];
+        if (axis >= 0) {
+            float &t = tb[(uint8_t)axis];
+            const uint8_t plus = RANGER_SIGN[i] > 0;
+            if (f_positive(plus ? t : -t)) t = 0.0f; /* push > 0: t - push u = 0 along the axis */
+            t = plus ? t - back : t + back;
         } else {
-            const float push = tb[0] * b.bc + tb[1] * b.bs;
-            if (push > 0.0f) {
-                tb[0] -= push * b.bc;
-                tb[1] -= push * b.bs;
+            const float bc = MH_RANGER_COS_B[i], bs = MH_RANGER_SIN_B[i];
+            const float push = tb[0] * bc + tb[1] * bs;
+            if (f_positive(push)) {
+                tb[0] -= push * bc;
+                tb[1] -= push * bs;
             }
-            tb[0] -= back * b.bc;
-            tb[1] -= back * b.bs;
+            tb[0] -= back * bc;
+            tb[1] -= back * bs;
         }
-    }
-    if (status) { /* back to the world frame */
-        tau_bar[0] = cos_theta * tb[0] - sin_theta * tb[1];
-        tau_bar[1] = sin_theta * tb[0] + cos_theta * tb[1];
     }
     return status;
 }

@@ -19,6 +19,9 @@ enum { GUARD_BOUNDARY = 4, GUARD_RANGES_STALE = 32 };
 void ranges_clear(RangesState &r);
 /** Store one HIL_RANGES. */
 void ranges_store(RangesState &r, uint32_t time_us, const uint16_t range_mm[MH_RANGER_COUNT]);
-/** Apply the guard to tau_bar[0:2] at frame time now_us; returns status bits. */
-uint8_t guard_apply(const RangesState &r, uint32_t now_us, float sin_theta, float cos_theta,
-                    const Model &m, float tau_bar[3]);
+/** tau_bar[0:2] in the body frame: tb = R(theta)^T tau_bar[0:2]. */
+void to_body(float sin_theta, float cos_theta, const float tau_bar[2], float tb[2]);
+/** Apply the guard to the body-frame tau_bar tb[0:2] at frame time now_us; returns status bits.
+ *  The body frame is where the rangers' directions are constant and where allocation works, so
+ *  a guarded tau_bar never needs a rotation back to the world inside the step. */
+uint8_t guard_apply(const RangesState &r, uint32_t now_us, const Model &m, float tb[2]);

@@ -10,12 +10,31 @@ static const float MH_INV_TWO_PI = 0.159154943091895f;
 
 static const float MH_TWO_PI_LO = -1.7484555e-7f; /* 2 pi - MH_TWO_PI: 2 pi = MH_TWO_PI + MH_TWO_PI_LO */
 
+/** IEEE-754 bits of a float (comparisons on bits cost ~10 AVR cycles, float compares ~60-100). */
+static inline uint32_t f_bits(float x)
+{
+    uint32_t u;
+    memcpy(&u, &x, sizeof u);
+    return u;
+}
+
+static const uint32_t F_SIGN = 0x80000000UL;
+static const uint32_t F_ABS = 0x7FFFFFFFUL;
+static const uint32_t F_INF = 0x7F800000UL;
+
+/** x > 0 on the bits (+inf included, NaN not), as the float compare. */
+static inline bool f_positive(float x) { return f_bits(x) - 1UL < F_INF; }
+
+static const uint32_t MH_PI_BITS = 0x40490FDBUL; /* f_bits(MH_PI) */
+
 /** Wrap an angle to (-pi, pi], with 2 pi as a two-part constant: for one turn a - MH_TWO_PI is
  *  exact (Sterbenz), so a wrap adds no 1.7e-7 rad bias (the float32 error of 2 pi) to an
  *  unwrapped heading that keeps it from then on. */
 static inline float wrap_pi(float a)
 {
-    if (a > -MH_PI && a <= MH_PI) return a;
+    /* fast path on the bits: |a| < pi, or a == pi (NaN and the rest take the general path) */
+    const uint32_t u = f_bits(a);
+    if ((u & F_ABS) < MH_PI_BITS || u == MH_PI_BITS) return a;
     const float n = ceilf((a - MH_PI) * MH_INV_TWO_PI);
     return (a - n * MH_TWO_PI) - n * MH_TWO_PI_LO;
 }
@@ -23,24 +42,33 @@ static inline float wrap_pi(float a)
 /** True when x is neither NaN nor infinite (valid without -ffast-math). */
 static inline bool is_finite(float x) { return (x - x) == 0.0f; }
 
-/** Kahan compensated sum: keeps a float32 accumulator exact to ~1 ulp over many small adds. */
-struct KahanSum {
-    float sum;
-    float comp;
+/** Compensated sum with a lazy fold: addends go into lo with one plain add (lo stays small: a
+ *  few addends), and every few adds lo is folded into hi by an exact Fast2Sum. The value hi + lo
+ *  is one rounding of a near-exact total: as exact as a Kahan sum, for 1 add a step instead of 4
+ *  (and 1 to read it). */
+struct LazySum {
+    float hi;
+    float lo;
 };
 
-static inline void kahan_set(KahanSum &k, float v)
+static inline void lazy_set(LazySum &k, float v)
 {
-    k.sum = v;
-    k.comp = 0.0f;
+    k.hi = v;
+    k.lo = 0.0f;
 }
 
-static inline void kahan_add(KahanSum &k, float v)
+static inline void lazy_add(LazySum &k, float v) { k.lo += v; }
+
+/** hi + lo rounded to float32. */
+static inline float lazy_value(const LazySum &k) { return k.hi + k.lo; }
+
+/** hi + lo = (hi + lo) exactly, with hi the rounded sum and lo its error (Fast2Sum: exact while
+ *  |hi| >= |lo| or hi == 0; lo holds a few small addends, hi the estimate). */
+static inline void lazy_fold(LazySum &k)
 {
-    const float y = v - k.comp;
-    const float t = k.sum + y;
-    k.comp = (t - k.sum) - y;
-    k.sum = t;
+    const float t = k.hi + k.lo;
+    k.lo = k.lo - (t - k.hi);
+    k.hi = t;
 }
 
 /** Compensated sum for a value far larger than its addends (a position 100 m out, growing by
@@ -68,17 +96,6 @@ static inline void comp_add(CompSum &k, float a, float rest)
 /** hi + lo rounded to float32 (for reporting). */
 static inline float comp_value(const CompSum &k) { return k.hi + k.lo; }
 
-/** IEEE-754 bits of a float (comparisons on bits cost ~10 AVR cycles, float compares ~60-100). */
-static inline uint32_t f_bits(float x)
-{
-    uint32_t u;
-    memcpy(&u, &x, sizeof u);
-    return u;
-}
-
-static const uint32_t F_SIGN = 0x80000000UL;
-static const uint32_t F_ABS = 0x7FFFFFFFUL;
-static const uint32_t F_INF = 0x7F800000UL;
 
 /** x * 2^e, exact, by adding e to the exponent field (~15 AVR cycles against ~200 for a float
  *  multiply); zero, subnormal, inf/NaN and an exponent leaving the normal range go through

@@ -117,6 +117,8 @@ void model_from_params(const Params &p, Model &m)
     m.fric_r = m.r * m.fric;
     m.guard_dist = v[P_GUARD_DIST];
     m.guard_gain = v[P_GUARD_GAIN];
+    m.guard_back0 = m.guard_gain * m.guard_dist;
+    m.guard_gain_mm = m.guard_gain * 0.001f;
     /* the guard's distance test as an integer compare: the same float test, solved once */
     uint32_t lim = (uint32_t)(m.guard_dist * 1000.0f);
     lim = lim > 3 ? lim - 3 : 0;

@@ -35,6 +35,8 @@ struct Model {
     float r_over_4l;   /* r / (4 L): tau_bar[2] -> wheel torque share */
     float fric_r;      /* r * FRIC: friction compensation as wheel torque */
     float guard_dist, guard_gain;
+    float guard_back0;   /* GUARD_GAIN * GUARD_DIST: push-back at range 0 */
+    float guard_gain_mm; /* GUARD_GAIN * 0.001: push-back per mm of range */
     uint16_t guard_mm_limit; /* smallest range_mm with range_mm * 0.001f >= GUARD_DIST */
     uint32_t range_timeout_us;
     uint16_t telem_div;

@@ -91,10 +91,10 @@ void mh_state(float est_pos[3], float est_vel[3], float lambda_hat[3], float tau
     est_pos[2] = e.theta;
     float lam[3];
     adapt_values(c.pipeline.adapt, lam);
+    pipeline_tau_bar(c.pipeline, tau_bar);
     for (int i = 0; i < 3; ++i) {
         est_vel[i] = e.vel[i];
         lambda_hat[i] = c.model.adaptive ? lam[i] : c.model.lam0[i];
-        tau_bar[i] = c.pipeline.tau_bar[i];
         s[i] = c.pipeline.s[i];
     }
 }
