@@ -120,8 +120,6 @@ def test_a_stall_longer_than_the_timeout_ends_the_session_never_hangs(tmp_path, 
     assert open_recording(tmp_path / "s.mcap").truncated is False
 
 
-@pytest.mark.xfail(strict=True, reason="firmware: with frame-interval dt and velocity-keeping re-baselines the "
-                   "faulted RMS fell from ~350x to ~59x clean, still above 2x: cause not yet found (see firmware report)")
 def test_mixed_faults_keep_tracking_within_twice_clean(tmp_path, avr_elf):
     _, clean = run(tmp_path, "clean", duration_s=25.0, seed=1)
     _, bad = run(tmp_path, "mixed", duration_s=25.0, seed=1, faults=["corrupt=1e-3", "drop=0.01", "jitter=2ms"])

@@ -127,17 +127,20 @@ def test_lost_frames_use_the_real_interval(core, params):
     assert math.hypot(vel[0], vel[1]) == pytest.approx(0.5, rel=0.02)
 
 
-def test_a_gap_longer_than_link_loss_rebaselines(core, params):
-    """A frame more than LINK_LOSS_N periods after the last re-baselines the encoders: pose and
-    velocity kept, no adaptation on that step (a zero velocity would be a huge error AH2 integrates)."""
+def test_a_gap_longer_than_link_loss_keeps_the_displacement(core, params):
+    """A frame more than LINK_LOSS_N periods after the last: the encoders counted through the gap,
+    so the whole displacement is integrated (no offset left in the pose), the velocity is the
+    average over the gap, and that step does not feed the adaptation."""
     frames = rect_frames(params, 400)
     pose0 = tuple(frames[0]["ref_pos"])
     core.mh_reset(F3(*pose0))
-    ref = Pipeline(params)
+    ref, ref_nogap = Pipeline(params), Pipeline(params)
     ref.reset(pose0)
+    ref_nogap.reset(pose0)
     gap_end = 100 + int(params.LINK_LOSS_N) + 1
     lam_before = None
     for k, f in enumerate(frames):
+        nogap = ref_nogap.step(f)
         if 100 <= k < gap_end:
             continue
         core.mh_step(f["time_us"], F3(*f["ref_pos"]), F3(*f["ref_vel"]), F3(*f["ref_acc"]), I4(*f["enc"]),
@@ -148,7 +151,9 @@ def test_a_gap_longer_than_link_loss_rebaselines(core, params):
         if k == 99:
             lam_before, vel_before = tuple(lam), tuple(vel)
         if k == gap_end:
-            assert tuple(lam) == lam_before and tuple(vel) == vel_before
-            assert math.hypot(vel[0], vel[1]) > 0.1
+            assert tuple(lam) == lam_before                       # no adaptation on the gap step
+            assert math.hypot(vel[0], vel[1]) == pytest.approx(math.hypot(*vel_before[:2]), rel=0.05)
+            # the same pose as without the gap (to the encoder quantum), not 4 periods of travel short
+            assert max(abs(a - b) for a, b in zip(pos[:2], nogap.est_pos[:2])) < 1e-3
         assert max(abs(a - b) for a, b in zip(pos, out.est_pos)) < 1e-4
         assert max(abs(a - b) for a, b in zip(vel, out.est_vel)) < 1e-5

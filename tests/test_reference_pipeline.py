@@ -94,7 +94,11 @@ def test_pipeline_status_bits_and_failsafe():
     assert p.tick_without_frame() is None and p.tick_without_frame() is None
     lost = p.tick_without_frame()
     assert lost.status == 2 and lost.torque == (0.0,) * 4 and p.fs.link_losses == 1
-    p.step(frame(t=460000, enc=(500, 500, 500, 500)))       # re-baseline: no velocity jump
-    assert p.est.vel == (0.0, 0.0, 0.0)
+    lam_before, x_before = p.lambda_hat, p.est.pos[0]
+    p.step(frame(t=460000, enc=(500, 500, 500, 500)))       # the encoders counted through the loss
+    moved = 500 * 2 * math.pi * 0.05 / 1320                 # 500 ticks forward, all four wheels
+    assert p.est.pos[0] - x_before == pytest.approx(moved, rel=1e-6)   # the displacement is kept
+    assert p.est.vel[0] == pytest.approx(moved / 0.04, rel=1e-6)        # average over the 40 ms gap
+    assert p.lambda_hat == lam_before                       # and that step does not feed the adaptation
     st, rebase = failsafe.on_frame(failsafe.FailsafeState(3, True, 1))
     assert rebase and not st.in_loss

@@ -50,27 +50,29 @@ void estimator_reset(EstimatorState &st, const float pose[3])
     for (uint8_t i = 0; i < 4; ++i) st.enc_prev[i] = 0;
     st.prev_time_us = 0;
     st.first = 1;
+    st.resync = 0;
     st.rebased = 0;
 }
 
-void estimator_rebaseline(EstimatorState &st) { st.first = 2; }
+void estimator_rebaseline(EstimatorState &st) { st.resync = 1; }
 
-/** The frame interval (PIPELINE.md stage 1.3): sets st.dt / st.dt_nominal, and st.first when the
- *  gap is longer than LINK_LOSS_N periods (re-baseline as after a reset). */
+/** The frame interval (PIPELINE.md stage 1.3): sets st.dt / st.dt_nominal, and st.rebased when a
+ *  link loss just ended or the gap is longer than LINK_LOSS_N periods. The displacement over any
+ *  gap is integrated in full: the encoders kept counting. */
 static inline void frame_interval(EstimatorState &st, uint32_t time_us, const Model &m)
 {
     const uint32_t diff = time_us - st.prev_time_us; /* wrap-safe */
     st.prev_time_us = time_us;
     st.dt = m.dt;
     st.dt_nominal = 1;
-    st.rebased = 0;
+    st.rebased = st.resync;
+    st.resync = 0;
     if (st.first || diff == 0) return;
-    if (diff > m.loss_span_us) {
-        st.first = 2;
-    } else if (diff != m.period_us || !m.period_exact) {
+    if (diff != m.period_us || !m.period_exact) {
         st.dt = (float)diff * 1.0e-6f;
         st.dt_nominal = 0;
     }
+    if (diff > m.loss_span_us) st.rebased = 1;
 }
 
 void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_us, const Model &m,
@@ -93,12 +95,9 @@ void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_
     }
     /* sin/cos of theta from the heading sample (theta = heading modulo 2 pi) */
     heading_sincos(in.heading, heading, sin_theta, cos_theta);
-    if (st.first) { /* only the encoder baseline (and theta by the rule above) */
+    if (st.first) { /* only the encoder baseline (and theta by the rule above); at rest */
         for (uint8_t i = 0; i < 4; ++i) st.enc_prev[i] = in.enc[i];
-        /* after a reset the robot is taken at rest; a re-baseline keeps the last velocity (a
-         * zero velocity there would be a huge tracking error that AH2 integrates) */
-        if (st.first == 2) st.rebased = 1;
-        else st.vel[0] = st.vel[1] = st.vel[2] = 0.0f;
+        st.vel[0] = st.vel[1] = st.vel[2] = 0.0f;
         st.first = 0;
         return;
     }

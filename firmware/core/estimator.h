@@ -14,8 +14,10 @@ struct EstimatorState {
     uint32_t prev_time_us; /* time_us of the last frame */
     float dt;          /* interval the last update used (s): the frames' time_us difference */
     uint8_t dt_nominal; /* dt == Model.dt exactly (the precomputed per-period constants apply) */
-    uint8_t first;     /* next frame only takes the encoder baseline: 1 after a reset, 2 re-baseline */
-    uint8_t rebased;   /* the last update re-baselined (velocity kept, not measured) */
+    uint8_t first;     /* next frame only takes the encoder baseline (after a reset) */
+    uint8_t resync;    /* a link-loss episode ended: the next update must not feed the adaptation */
+    uint8_t rebased;   /* the last update spans a link loss or a long gap: its velocity is an average
+                          over the gap, so the adaptation skips that step */
 };
 
 /** The sensor part of one HIL_SENSOR_FRAME. */
@@ -27,9 +29,11 @@ struct SensorSample {
 
 /** Set the pose, clear velocity and mark the next frame as the first (HIL_RESET). */
 void estimator_reset(EstimatorState &st, const float pose[3]);
-/** Re-baseline the encoders on the next frame, keeping pose and velocity (after link loss). */
+/** After a link loss: the next update still integrates the whole displacement since the last
+ *  frame (the encoders count through the loss), but does not feed the adaptation. */
 void estimator_rebaseline(EstimatorState &st);
 /** Advance the estimate by the frame stamped time_us; dt = its interval from the last frame
- *  (1/CTRL_RATE when 0; above LINK_LOSS_N periods: re-baseline). Writes sin/cos of the new theta. */
+ *  (1/CTRL_RATE when 0; above LINK_LOSS_N periods: the real interval, and no adaptation on that
+ *  step). Writes sin/cos of the new theta. */
 void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_us, const Model &m,
                       float *sin_theta, float *cos_theta);

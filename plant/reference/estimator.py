@@ -26,8 +26,8 @@ class EstimatorState(NamedTuple):
     first: bool = True
     prev_time_us: int = 0
     dt: float = 0.0
-    keep_vel: bool = False     # the pending first frame is a re-baseline: keep the velocity
-    rebased: bool = False      # the last update re-baselined (no velocity measured: no adaptation)
+    resync: bool = False       # a link loss just ended: the next update does not feed the adaptation
+    rebased: bool = False      # the last update spans a link loss or a long gap (no adaptation)
 
 
 def reset(pose: Sequence[float]) -> EstimatorState:
@@ -36,22 +36,20 @@ def reset(pose: Sequence[float]) -> EstimatorState:
 
 
 def rebaseline(state: EstimatorState) -> EstimatorState:
-    """After a link loss: keep pose and velocity, take a new encoder baseline on the next frame."""
-    return state._replace(first=True, keep_vel=True)
+    """After a link loss: the next update integrates the whole displacement but skips the adaptation."""
+    return state._replace(resync=True)
 
 
 def frame_interval(state: EstimatorState, time_us: int, params: ControllerParams) -> tuple[float, bool]:
-    """(dt, rebaseline) of a frame: the real interval (uint32 time_us difference) / 1e6; 1/CTRL_RATE
-    when the difference is 0, on a first frame, or above LINK_LOSS_N periods (then also re-baseline)."""
+    """(dt, long_gap) of a frame: the real interval (uint32 time_us difference) / 1e6, or 1/CTRL_RATE
+    when the difference is 0 or on a first frame; long_gap when above LINK_LOSS_N periods."""
     nominal = 1.0 / params.CTRL_RATE
     if state.first:
         return nominal, False
     diff = (int(time_us) - int(state.prev_time_us)) & 0xFFFFFFFF
     if diff == 0:
         return nominal, False
-    if diff > int(params.LINK_LOSS_N) * period_us(params):
-        return nominal, True
-    return diff / 1e6, False
+    return diff / 1e6, diff > int(params.LINK_LOSS_N) * period_us(params)
 
 
 def period_us(params: ControllerParams) -> int:
@@ -74,7 +72,8 @@ def update(state: EstimatorState, frame: Mapping, params: ControllerParams) -> E
     """One estimator step on a HIL_SENSOR_FRAME dict; pure. dt is the frame interval (frame_interval)."""
     c = params.constants
     t_us = int(frame["time_us"])
-    dt, rebase = frame_interval(state, t_us, params)
+    dt, long_gap = frame_interval(state, t_us, params)
+    no_adapt = long_gap or state.resync
     x, y, th_prev = state.pos
     heading = frame["heading"] * c.HEADING_RAD_PER_LSB
     # wrap_pi twice, inlined: remainder to [-pi, pi], then -pi -> pi
@@ -88,9 +87,8 @@ def update(state: EstimatorState, frame: Mapping, params: ControllerParams) -> E
     e = frame["enc"]
     e0, e1, e2, e3 = int(e[0]), int(e[1]), int(e[2]), int(e[3])
     enc = (e0, e1, e2, e3)
-    if state.first or rebase:
-        keep = rebase or state.keep_vel
-        return EstimatorState((x, y, th), state.vel if keep else (0.0, 0.0, 0.0), enc, False, t_us, dt, False, keep)
+    if state.first:
+        return EstimatorState((x, y, th), (0.0, 0.0, 0.0), enc, False, t_us, dt, False, False)
     omega_gyro = frame["gyro_z"] / c.GYRO_LSB_PER_DPS * math.pi / 180.0
     # the wheel radius and counts per revolution as the firmware holds them (float32): their
     # rounding would otherwise show as a scale difference growing with the distance travelled
@@ -106,7 +104,8 @@ def update(state: EstimatorState, frame: Mapping, params: ControllerParams) -> E
     th_mid = th_prev + 0.5 * (th - th_prev)
     cs, sn = math.cos(th_mid), math.sin(th_mid)
     v0, v1 = cs * vb0 - sn * vb1, sn * vb0 + cs * vb1
-    return EstimatorState((x + v0 * dt, y + v1 * dt, th), (v0, v1, omega_gyro), enc, False, t_us, dt)
+    return EstimatorState((x + v0 * dt, y + v1 * dt, th), (v0, v1, omega_gyro), enc, False, t_us, dt, False,
+                          no_adapt)
 
 
 def body_rate_from_wheels(w: Sequence[float], params: ControllerParams) -> float:
