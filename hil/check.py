@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import functools
 import math
-import shutil
-import subprocess
 import tempfile
 import tomllib
 from dataclasses import asdict, dataclass, field
@@ -23,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from . import dialect
+from .elf import avr_sizes
 from .errors import HilError
 from .summary import percentile
 
@@ -256,21 +255,8 @@ def timing_figures(run: RunData) -> dict:
 
 
 def elf_sizes(elf: Path) -> dict:
-    """Flash (.text + .data) and static SRAM (.data + .bss + .noinit) of an AVR ELF, by avr-size -A."""
-    tool = shutil.which("avr-size")
-    if tool is None:
-        raise CheckError("avr-size is not installed", "install binutils-avr (apt-get install binutils-avr)")
-    proc = subprocess.run([tool, "-A", str(elf)], capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise CheckError(f"avr-size could not read {elf}: {proc.stderr.strip()[:120]}", "pass an AVR ELF")
-    sec = {}
-    for line in proc.stdout.splitlines():
-        parts = line.split()
-        if len(parts) >= 2 and parts[0].startswith(".") and parts[1].isdigit():
-            sec[parts[0]] = int(parts[1])
-    text, data = sec.get(".text", 0), sec.get(".data", 0)
-    return {"flash_bytes": text + data, "sram_static_bytes": data + sec.get(".bss", 0) + sec.get(".noinit", 0),
-            "elf": str(elf)}
+    """Flash and static SRAM of an AVR ELF (hil.elf.avr_sizes), naming the file."""
+    return {**avr_sizes(elf), "elf": str(elf)}
 
 
 def _file_sha(path: Path) -> str:

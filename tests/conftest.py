@@ -36,3 +36,22 @@ def host_binary() -> Path:
 @pytest.fixture(scope="session")
 def bridge_binary() -> Path:
     return require(BRIDGE)
+
+
+@pytest.fixture(scope="module")
+def core():
+    """The host build's core library (ctypes), freshly built and reset to the defaults (AH2)."""
+    from test_firmware_helpers import build_firmware, load_core
+
+    build_firmware()
+    lib = load_core()
+    lib.mh_init()
+    return lib
+
+
+@pytest.fixture(scope="module")
+def params():
+    """The controller parameters' defaults from firmware/params.toml, as the reference reads them."""
+    from plant.reference import ControllerParams
+
+    return ControllerParams.from_toml()

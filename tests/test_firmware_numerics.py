@@ -10,24 +10,10 @@ import pytest
 
 from test_firmware_helpers import F3, F4, I4, S3, U6, build_firmware, load_core
 
-from plant.reference import ControllerParams, Pipeline
+from plant.reference import Pipeline
 from plant.reference import allocation, controller, guard
 
 N_STATES = 10_000
-
-
-@pytest.fixture(scope="module")
-def core():
-    """The host core library, freshly built, reset to defaults."""
-    build_firmware()
-    lib = load_core()
-    lib.mh_init()
-    return lib
-
-
-@pytest.fixture(scope="module")
-def params() -> ControllerParams:
-    return ControllerParams.from_toml()
 
 
 def _random_state(rng: np.random.Generator):

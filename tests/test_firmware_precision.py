@@ -9,25 +9,11 @@ import math
 import numpy as np
 import pytest
 
-from test_firmware_helpers import F3, F4, I4, S3, build_firmware, load_core
+from test_firmware_helpers import F3, F4, I4, S3
 
 from plant.reference import ControllerParams, Pipeline
 
 N_STEPS = 20_000
-
-
-@pytest.fixture(scope="module")
-def core():
-    """The host core library, freshly built, reset to defaults (AH2)."""
-    build_firmware()
-    lib = load_core()
-    lib.mh_init()
-    return lib
-
-
-@pytest.fixture(scope="module")
-def params() -> ControllerParams:
-    return ControllerParams.from_toml()
 
 
 def _f32(v) -> tuple:

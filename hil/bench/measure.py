@@ -6,13 +6,12 @@ ELF, the MCAP writer and reader on real files.
 
 from __future__ import annotations
 
-import shutil
 import statistics
-import subprocess
 import time
 from pathlib import Path
 
 from hil.bench.errors import BenchError
+from hil.elf import avr_sizes
 
 SRAM_BYTES = 8192          # ATmega2560
 FLASH_BYTES = 262144
@@ -49,22 +48,8 @@ def sim_session(duration_s: float, record: Path | None, elf: Path | None, baud: 
 
 
 def elf_sizes(elf: Path) -> dict:
-    """Flash (.text + .data) and static SRAM (.data + .bss + .noinit) of an AVR ELF, from avr-size -A."""
-    tool = shutil.which("avr-size")
-    if tool is None:
-        raise BenchError("avr-size not found", "install binutils-avr (apt-get install binutils-avr)")
-    if not Path(elf).exists():
-        raise BenchError(f"firmware ELF {elf} not found", "build it with 'make build'")
-    out = subprocess.run([tool, "-A", str(elf)], capture_output=True, text=True, timeout=30)
-    if out.returncode != 0:
-        raise BenchError(f"avr-size could not read {elf}: {out.stderr.strip()}", "pass the AVR build's .elf")
-    sec = {}
-    for line in out.stdout.splitlines():
-        parts = line.split()
-        if len(parts) >= 2 and parts[0].startswith(".") and parts[1].isdigit():
-            sec[parts[0]] = int(parts[1])
-    text, data = sec.get(".text", 0), sec.get(".data", 0)
-    return {"flash_bytes": text + data, "sram_static_bytes": data + sec.get(".bss", 0) + sec.get(".noinit", 0)}
+    """Flash and static SRAM of the AVR ELF (hil.elf.avr_sizes)."""
+    return avr_sizes(elf)
 
 
 def link_budget(bytes_tx: int, bytes_rx: int, steps: int, rate_hz: float, baud: int,
