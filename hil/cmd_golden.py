@@ -77,7 +77,7 @@ def compact_copy(src: Path, dst: Path, extra_metadata: dict[str, dict[str, str]]
 def make_golden(run: GoldenRun, out_dir: Path, elf: Path) -> dict:
     """Record one golden run under simavr and write it compactly to out_dir/run.name."""
     from .check import elf_sizes
-    from .session import Session, SessionConfig
+    from .session import Session, SessionConfig, portable_path
 
     out_dir.mkdir(parents=True, exist_ok=True)
     final = out_dir / run.name
@@ -88,7 +88,7 @@ def make_golden(run: GoldenRun, out_dir: Path, elf: Path) -> dict:
         result = Session(cfg).run()
         sizes = elf_sizes(elf)
         meta = {"flash_bytes": str(sizes["flash_bytes"]), "sram_static_bytes": str(sizes["sram_static_bytes"]),
-                "firmware_file": str(elf), "command": "hil golden --out " + str(out_dir),
+                "firmware_file": portable_path(elf), "command": "hil golden --out " + portable_path(out_dir),
                 "scenario": run.scenario, "controller": run.controller, "duration_s": f"{run.duration_s:g}"}
         size = compact_copy(tmp, final, {GOLDEN_METADATA_NAME: meta})
     finally:

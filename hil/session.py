@@ -208,10 +208,10 @@ class Session:
         cfg = self.cfg
         fw_file = (cfg.elf or DEFAULT_ELF) if cfg.kind == "sim" else (
             (cfg.host_binary or DEFAULT_HOST) if cfg.kind == "host" else None)
-        meta = {k: _portable(v) for k, v in asdict(cfg).items() if k not in ("params",)}
+        meta = {k: portable_path(v) for k, v in asdict(cfg).items() if k not in ("params",)}
         meta.update(params=";".join(f"{k}={v}" for k, v in sorted(cfg.params.items())),
                     git_revision=git_revision(), dialect_hash=f"0x{dialect.dialect_hash():08x}",
-                    firmware_file=_portable(fw_file or ""), firmware_sha256=file_sha256(fw_file),
+                    firmware_file=portable_path(fw_file or ""), firmware_sha256=file_sha256(fw_file),
                     rig_version=__version__)
         return meta
 
@@ -592,7 +592,7 @@ class _RefAgreement:
                 "ref_steps_compared": self.n}
 
 
-def _portable(value) -> str:
+def portable_path(value) -> str:
     """A setting as text; paths inside the checkout relative to it (recordings travel between machines)."""
     if isinstance(value, Path) or (isinstance(value, str) and value.startswith("/")):
         try:

@@ -1,6 +1,6 @@
 """The AVR soft-float routines a control step calls, their cost in cycles, and where they sit in an ELF.
 
-Costs are the per-call figures of /work/shared/notes/toolchain.md (avr-libc, measured on
+Costs are the per-call figures of shared/notes/toolchain.md (avr-libc, measured on
 simavr); routines it gives no figure for are costed at their cycles measured in this run.
 """
 
