@@ -10,22 +10,9 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from plant.params import PARAMS_TOML, ParamSpec, param_specs
+
 from .errors import ConfigError
-
-PARAMS_TOML = Path(__file__).resolve().parent.parent / "firmware" / "params.toml"
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """One settable parameter: its index is its position in the file."""
-
-    index: int
-    name: str
-    default: float
-    min: float
-    max: float
-    unit: str
-    doc: str
 
 
 @dataclass(frozen=True)
@@ -37,13 +24,10 @@ class ParamTable:
 
     @classmethod
     def load(cls, path: Path = PARAMS_TOML) -> "ParamTable":
+        """Read through plant.params, the one parser of params.toml."""
         with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-        specs = {}
-        for i, p in enumerate(data.get("param", [])):
-            specs[p["name"]] = ParamSpec(i, p["name"], float(p["default"]), float(p["min"]), float(p["max"]),
-                                         p.get("unit", ""), p.get("doc", ""))
-        return cls(specs, dict(data.get("constants", {})))
+            constants = dict(tomllib.load(fh).get("constants", {}))
+        return cls(param_specs(path), constants)
 
     def __getitem__(self, name: str) -> ParamSpec:
         try:
