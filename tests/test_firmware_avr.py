@@ -7,7 +7,7 @@ import zlib
 
 import pytest
 
-from test_firmware_helpers import AVR_ELF, DIALECT_XML, ROOT, build_firmware
+from test_firmware_helpers import DIALECT_XML, ROOT, booted_avr, build_firmware
 
 MS = 1_000_000  # ns
 
@@ -15,15 +15,8 @@ MS = 1_000_000  # ns
 @pytest.fixture(scope="module")
 def avr():
     """A booted AVR firmware under the bridge (built first; the bridge via its own Makefile)."""
-    build_firmware()
-    from hil.link import SimavrLink
-    from hil.protocol import FrameDecoder, FrameEncoder
-
-    link = SimavrLink(str(AVR_ELF))
-    link.__enter__()
-    link.advance_to(50 * MS)
-    yield link, FrameEncoder(), FrameDecoder()
-    link.__exit__(None, None, None)
+    with booted_avr() as booted:
+        yield booted
 
 
 def _exchange(link, dec, data: bytes, wait_ns: int = 20 * MS) -> list:

@@ -4,6 +4,7 @@ No tests here; the test_firmware_*.py files import these (pytest puts tests/ on 
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import importlib.util
 import subprocess
@@ -141,3 +142,15 @@ def load_core(path: Path = HOST_LIB) -> ctypes.CDLL:
     lib.mh_control.argtypes = [F3, F3, F3, F3, F3, F4, F3]
     return lib
 
+
+
+@contextlib.contextmanager
+def booted_avr(boot_ns: int = 50_000_000):
+    """The AVR build (built first) under the simavr bridge, run past its boot: (link, encoder, decoder)."""
+    build_firmware()
+    from hil.link import SimavrLink
+    from hil.protocol import FrameDecoder, FrameEncoder
+
+    with SimavrLink(str(AVR_ELF)) as link:
+        link.advance_to(boot_ns)
+        yield link, FrameEncoder(), FrameDecoder()

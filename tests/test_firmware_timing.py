@@ -10,7 +10,7 @@ import math
 
 import pytest
 
-from test_firmware_helpers import AVR_ELF, F3, F4, I4, S3, U6, build_firmware, load_core
+from test_firmware_helpers import F3, booted_avr, F4, I4, S3, U6, build_firmware, load_core
 
 from plant.reference import ControllerParams, Pipeline
 
@@ -21,17 +21,9 @@ BOUNDARY = 4
 @pytest.fixture(scope="module")
 def avr():
     """A booted AVR firmware under the bridge, reset to pose 0."""
-    build_firmware()
-    from hil.link import SimavrLink
-    from hil.protocol import FrameDecoder, FrameEncoder
-
-    link = SimavrLink(str(AVR_ELF))
-    link.__enter__()
-    link.advance_to(50 * MS)
-    enc, dec = FrameEncoder(), FrameDecoder()
-    _exchange(link, dec, enc.reset([0.0, 0.0, 0.0])[1])
-    yield link, enc, dec
-    link.__exit__(None, None, None)
+    with booted_avr() as (link, enc, dec):
+        _exchange(link, dec, enc.reset([0.0, 0.0, 0.0])[1])
+        yield link, enc, dec
 
 
 def _exchange(link, dec, data: bytes, wait_ns: int = 20 * MS) -> list:
