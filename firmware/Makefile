@@ -19,6 +19,7 @@ GEN_TOOL := $(ROOT)/tools/gen_params.py
 GEN      := $(BUILD)/gen/c
 MAV_STAMP := $(GEN)/mecanum_hil/mavlink.h
 PARAMS_H := $(GEN)/params_gen.h
+SIN_H    := $(GEN)/sin_table_gen.h
 
 # fault presets (see core/fault_inject.h)
 VARIANT_DEFS_none :=
@@ -55,7 +56,10 @@ AVR_FLAGS := -mmcu=atmega2560 -DF_CPU=16000000UL -DBAUD=$(BAUD)UL $(AVR_OPT) $(C
              -fno-exceptions -fno-rtti -fno-threadsafe-statics -ffunction-sections -fdata-sections \
              -flto -Wno-unused-parameter
 AVR_LDFLAGS := -mmcu=atmega2560 $(AVR_OPT) -flto -Wl,--gc-sections -lm
-AVR_OBJ  := $(patsubst $(FW_DIR)/%.cpp,$(AVR_DIR)/obj/%.o,$(AVR_SRC))
+# the board's float add/sub/mul (boards/avr/fast_float.S, bit-identical to avr-libc's, faster)
+AVR_ASM  := $(FW_DIR)/boards/avr/fast_float.S
+AVR_OBJ  := $(patsubst $(FW_DIR)/%.cpp,$(AVR_DIR)/obj/%.o,$(AVR_SRC)) \
+            $(patsubst $(FW_DIR)/%.S,$(AVR_DIR)/obj/%.o,$(AVR_ASM))
 
 # ---- host ---------------------------------------------------------------
 HOST_CXX := g++
@@ -72,7 +76,7 @@ HOST_LIB_OBJ := $(patsubst $(FW_DIR)/%.cpp,$(HOST_DIR)/obj/%.o,$(HOST_LIB_SRC))
 .PHONY: all avr host sizes budget sketch gen clean
 all: avr host
 
-gen: $(MAV_STAMP) $(PARAMS_H)
+gen: $(MAV_STAMP) $(PARAMS_H) $(SIN_H)
 
 # the dialect includes pymavlink's minimal.xml: stage both where mavgen resolves the include
 STAGED_XML := $(BUILD)/gen/xml/mecanum_hil.xml
@@ -86,8 +90,12 @@ $(PARAMS_H): $(PARAMS) $(DIALECT) $(GEN_TOOL)
 	@mkdir -p $(GEN)
 	$(PYTHON) $(GEN_TOOL) params --toml $(PARAMS) --dialect $(DIALECT) --out $@
 
+$(SIN_H): $(PARAMS) $(GEN_TOOL)
+	@mkdir -p $(GEN)
+	$(PYTHON) $(GEN_TOOL) sin-table --toml $(PARAMS) --out $@
+
 # build id: CRC-32 of every firmware source and header plus the flags of this build
-FW_SOURCES := $(sort $(CORE_SRC) $(CORE_HDR) $(wildcard $(FW_DIR)/boards/*/*.cpp $(FW_DIR)/boards/*/*.h) $(PARAMS) $(DIALECT))
+FW_SOURCES := $(sort $(CORE_SRC) $(CORE_HDR) $(wildcard $(FW_DIR)/boards/*/*.cpp $(FW_DIR)/boards/*/*.h $(FW_DIR)/boards/*/*.S) $(PARAMS) $(DIALECT))
 $(AVR_DIR)/build_id.h: $(FW_SOURCES) $(GEN_TOOL) FORCE
 	@mkdir -p $(dir $@)
 	@$(PYTHON) $(GEN_TOOL) build-id --out $@ --flags "$(AVR_FLAGS)" $(FW_SOURCES)
@@ -99,7 +107,7 @@ FORCE:
 # ---- AVR rules ----
 avr: $(AVR_ELF) $(AVR_HEX)
 
-$(AVR_DIR)/obj/%.o: $(FW_DIR)/%.cpp $(MAV_STAMP) $(PARAMS_H) $(AVR_DIR)/build_id.h
+$(AVR_DIR)/obj/%.o: $(FW_DIR)/%.cpp $(MAV_STAMP) $(PARAMS_H) $(SIN_H) $(AVR_DIR)/build_id.h
 	@mkdir -p $(dir $@)
 	$(AVR_CXX) $(AVR_FLAGS) $(INCLUDES) -I$(AVR_DIR) -MMD -MP -c $< -o $@
 
@@ -107,6 +115,8 @@ $(AVR_ELF): $(AVR_OBJ)
 	$(AVR_CXX) $(AVR_FLAGS) $^ $(AVR_LDFLAGS) -o $@
 	@t=$$(avr-objdump -h $@ | awk '$$2==".text"{print $$3}'); l=$$(avr-objdump -h $@ | awk '$$2==".data"{print $$5}'); \
 	  if [ $$((0x$$t)) -ne $$((0x$$l)) ]; then echo "error: .data LMA 0x$$l != .text size 0x$$t (simavr would load .data wrong)"; exit 1; fi
+	@c=$$(avr-nm $@ | awk '$$3=="__ctors_start"{print $$1}'); if [ $$((0x$$c)) -ge $$((0x10000)) ]; then \
+	  echo "error: .progmem ends at 0x$$c, above 64 KB (lpm reads of the near tables would fail): move big tables to MH_ROM_FAR"; exit 1; fi
 
 $(AVR_HEX): $(AVR_ELF)
 	avr-objcopy -O ihex -R .eeprom $< $@
@@ -122,7 +132,7 @@ budget:
 # ---- host rules ----
 host: $(HOST_BIN) $(HOST_LIB)
 
-$(HOST_DIR)/obj/%.o: $(FW_DIR)/%.cpp $(MAV_STAMP) $(PARAMS_H) $(HOST_DIR)/build_id.h
+$(HOST_DIR)/obj/%.o: $(FW_DIR)/%.cpp $(MAV_STAMP) $(PARAMS_H) $(SIN_H) $(HOST_DIR)/build_id.h
 	@mkdir -p $(dir $@)
 	$(HOST_CXX) $(HOST_FLAGS) $(INCLUDES) -I$(HOST_DIR) -MMD -MP -c $< -o $@
 
@@ -134,10 +144,10 @@ $(HOST_LIB): $(HOST_LIB_OBJ)
 
 # ---- Arduino sketch (for arduino-cli / IDE): a self-contained copy under $(BUILD)/sketch ----
 SKETCH := $(BUILD)/sketch/mecanum_hil
-sketch: $(MAV_STAMP) $(PARAMS_H) $(AVR_DIR)/build_id.h
+sketch: $(MAV_STAMP) $(PARAMS_H) $(SIN_H) $(AVR_DIR)/build_id.h
 	@rm -rf $(SKETCH) && mkdir -p $(SKETCH)/src
 	cp $(FW_DIR)/mecanum_hil/mecanum_hil.ino $(SKETCH)/
-	cp $(FW_DIR)/core/*.h $(FW_DIR)/core/*.cpp $(FW_DIR)/boards/avr/board_avr.cpp $(SKETCH)/src/
+	cp $(FW_DIR)/core/*.h $(FW_DIR)/core/*.cpp $(FW_DIR)/boards/avr/board_avr.cpp $(AVR_ASM) $(SKETCH)/src/
 	cp -r $(GEN)/. $(SKETCH)/src/
 	cp $(AVR_DIR)/build_id.h $(AVR_DIR)/signing_key.h $(SKETCH)/src/
 	@echo "sketch ready: arduino-cli compile --fqbn arduino:avr:mega $(SKETCH)"
@@ -150,11 +160,27 @@ clean:
 # ---- AVR stage benchmark (firmware/bench/stage_cycles.cpp; run with firmware/bench/stage_cycles.py) ----
 BENCH_ELF := $(AVR_DIR)/stage_cycles.elf
 BENCH_OBJ := $(patsubst $(FW_DIR)/%.cpp,$(AVR_DIR)/obj/%.o,$(filter-out $(FW_DIR)/core/app.cpp $(FW_DIR)/core/link.cpp,$(CORE_SRC)) \
-             $(FW_DIR)/boards/avr/board_avr.cpp $(FW_DIR)/bench/stage_cycles.cpp)
+             $(FW_DIR)/boards/avr/board_avr.cpp $(FW_DIR)/bench/stage_cycles.cpp) \
+             $(AVR_DIR)/obj/boards/avr/fast_float.o
 .PHONY: bench-avr
 bench-avr: $(BENCH_ELF)
 $(BENCH_ELF): $(BENCH_OBJ)
 	$(AVR_CXX) $(AVR_FLAGS) $^ $(AVR_LDFLAGS) -o $@
+
+# ---- AVR assembler sources (boards/avr/fast_float.S, tests/float_ref.S) ----
+$(AVR_DIR)/obj/%.o: $(FW_DIR)/%.S
+	@mkdir -p $(dir $@)
+	avr-gcc -mmcu=atmega2560 -MMD -MP -c -x assembler-with-cpp $< -o $@
+
+# ---- fast float check (firmware/tests/float_check.cpp; run with firmware/tests/float_check.py) ----
+FLOAT_CHECK_ELF := $(AVR_DIR)/float_check.elf
+FLOAT_CHECK_OBJ := $(AVR_DIR)/obj/tests/float_check.o $(AVR_DIR)/obj/tests/float_ref.o \
+                   $(AVR_DIR)/obj/boards/avr/fast_float.o $(AVR_DIR)/obj/boards/avr/board_avr.o
+.PHONY: float-check
+float-check: $(FLOAT_CHECK_ELF)
+$(FLOAT_CHECK_ELF): $(FLOAT_CHECK_OBJ)
+	$(AVR_CXX) $(AVR_FLAGS) $^ $(AVR_LDFLAGS) -o $@
+-include $(FLOAT_CHECK_OBJ:.o=.d)
 
 # ---- libFuzzer target (firmware/fuzz/): real link.cpp + app.cpp + core on the fuzz board ----
 #   make -C firmware BUILD=/abs/build PYTHON=... fuzz     -> $(BUILD)/fuzz/fuzz_link
@@ -172,7 +198,7 @@ fuzz: $(FUZZ_BIN)
 $(FUZZ_DIR)/build_id.h: $(FW_SOURCES) $(GEN_TOOL) FORCE
 	@mkdir -p $(dir $@)
 	@$(PYTHON) $(GEN_TOOL) build-id --out $@ --flags "$(FUZZ_FLAGS)" $(FW_SOURCES)
-$(FUZZ_DIR)/obj/%.o: $(FW_DIR)/%.cpp $(MAV_STAMP) $(PARAMS_H) $(FUZZ_DIR)/build_id.h
+$(FUZZ_DIR)/obj/%.o: $(FW_DIR)/%.cpp $(MAV_STAMP) $(PARAMS_H) $(SIN_H) $(FUZZ_DIR)/build_id.h
 	@mkdir -p $(dir $@)
 	$(FUZZ_CXX) $(FUZZ_FLAGS) $(FUZZ_SAN) $(INCLUDES) -MMD -MP -c $< -o $@
 $(FUZZ_BIN): $(FUZZ_OBJ)

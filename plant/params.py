@@ -109,7 +109,7 @@ class HilConstants:
 
     ACC_LSB_PER_G: float = 4096.0
     GYRO_LSB_PER_DPS: float = 262.144
-    HEADING_RAD_PER_LSB: float = 1.0e-4
+    HEADING_LSB_PER_TURN: int = 65536       # binary angle: the int16 heading wraps with the angle
     RANGE_NO_ECHO: int = 65535
     RANGE_MIN_MM: int = 20
     RANGE_MAX_MM: int = 4000
@@ -118,6 +118,11 @@ class HilConstants:
     RANGER_Y: tuple = (0.0, 0.0, 0.194, 0.194, -0.194, -0.194)
     RANGER_BEARING: tuple = (0.0, math.pi, math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2)
     RANGER_CONE_DEG: float = 15.0
+
+    @property
+    def HEADING_RAD_PER_LSB(self) -> float:  # noqa: N802 - named like the constants it derives from
+        """2 pi / HEADING_LSB_PER_TURN."""
+        return 2.0 * math.pi / self.HEADING_LSB_PER_TURN
 
     @classmethod
     def from_toml(cls, path: Path | None = None) -> "HilConstants":

@@ -60,13 +60,19 @@ def encode_imu(acc_body: Sequence[float], gyro_z_rad: float, heading_rad: float,
     """Quantize IMU values: specific force (m/s^2, body xyz) -> LSB, yaw rate (rad/s) -> LSB, heading (rad) -> LSB."""
     k_acc = c.ACC_LSB_PER_G / c.GRAVITY
     vals = [acc_body[0] * k_acc, acc_body[1] * k_acc, acc_body[2] * k_acc,
-            math.degrees(gyro_z_rad) * c.GYRO_LSB_PER_DPS, wrap_pi(heading_rad) / c.HEADING_RAD_PER_LSB]
+            math.degrees(gyro_z_rad) * c.GYRO_LSB_PER_DPS]
     out = []
     floor = math.floor
     for v in vals:
         n = int(floor(v + 0.5))
         out.append(INT16_MIN if n < INT16_MIN else INT16_MAX if n > INT16_MAX else n)
-    return (out[0], out[1], out[2]), out[3], out[4]
+    return (out[0], out[1], out[2]), out[3], encode_heading(heading_rad, c)
+
+
+def encode_heading(heading_rad: float, c: HilConstants) -> int:
+    """Heading (rad) -> the IMU's binary angle: nearest LSB, wrapped as an int16 (+pi reads -32768)."""
+    n = int(math.floor(heading_rad / c.HEADING_RAD_PER_LSB + 0.5))
+    return ((n + 32768) & 0xFFFF) - 32768
 
 
 def encoder_ticks(psi_rad: float, cpr: float) -> int:
@@ -138,6 +144,7 @@ class SensorSuite:
         # hot-path constants, each the same float the plain formulas compute per sample
         self._gyro_sigma = math.radians(config.gyro_noise_dps)
         self._k_acc = c.ACC_LSB_PER_G / c.GRAVITY
+        self._rad_per_lsb = c.HEADING_RAD_PER_LSB
         self._k_enc = cpr / (2.0 * math.pi)
 
     def _normals(self) -> list:
@@ -173,13 +180,11 @@ class SensorSuite:
         n1 = int(floor(r1 * k_acc + 0.5))
         n2 = int(floor(r2 * k_acc + 0.5))
         n3 = int(floor(math.degrees(r3) * c.GYRO_LSB_PER_DPS + 0.5))
-        n4 = int(floor(wrap_pi(heading) / c.HEADING_RAD_PER_LSB + 0.5))
+        n4 = ((int(floor(heading / self._rad_per_lsb + 0.5)) + 32768) & 0xFFFF) - 32768  # encode_heading
         if not (INT16_MIN <= n0 <= INT16_MAX and INT16_MIN <= n1 <= INT16_MAX and INT16_MIN <= n2 <= INT16_MAX):
             n0, n1, n2 = (INT16_MIN if n < INT16_MIN else INT16_MAX if n > INT16_MAX else n for n in (n0, n1, n2))
         if not INT16_MIN <= n3 <= INT16_MAX:
             n3 = INT16_MIN if n3 < INT16_MIN else INT16_MAX
-        if not INT16_MIN <= n4 <= INT16_MAX:
-            n4 = INT16_MIN if n4 < INT16_MIN else INT16_MAX
         return (n0, n1, n2), n3, n4
 
     def encoders(self, psi: Sequence[float]) -> list[int]:

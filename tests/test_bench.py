@@ -26,6 +26,7 @@ NUMERIC_KEYS = {
     "step_cycles_min": (1, None), "step_cycles_median": (1, None), "step_cycles_max": (1, None),
     "loop_cycles_min": (1, None), "loop_cycles_median": (1, None), "loop_cycles_max": (1, None),
     "step_cycles_floor": (1, None), "step_floor_ratio": (1.0, None), "float_calls_per_step": (1, None),
+    "float_cycles_avr_libc": (1, None),
     "float_cycles_per_step": (1, None), "busy_cycles_per_step": (1, None), "cpu_load": (0, 1),
     "replay_identical_fraction": (0, 1),
     "sram_static_bytes": (1, 8192), "stack_high_water_bytes": (1, 8192), "stack_high_water_painted_bytes": (1, 8192),
@@ -75,7 +76,12 @@ def test_float_ops_add_up_to_the_floor(quick):
     ops = quick["float_ops"]
     assert {op["op"] for op in ops} >= {"add", "mul"}      # the controller multiplies and adds
     assert sum(op["floor_cycles"] for op in ops) == pytest.approx(quick["step_cycles_floor"])
-    assert all(op["cost_source"] in ("toolchain.md", "measured") for op in ops)
+    assert all(op["cost_source"] == "measured" for op in ops)
+    # the board's own add/sub/mul (boards/avr/fast_float.S) beat avr-libc's per call
+    for op in ops:
+        if op["op"] in ("add", "sub", "mul"):
+            assert op["measured_cycles_per_call"] < op["avr_libc_cycles"], op
+    assert quick["step_cycles_floor"] < quick["float_cycles_avr_libc"]
 
 
 def test_replay_reproduces_the_session_exactly(quick):

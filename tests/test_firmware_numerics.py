@@ -12,6 +12,7 @@ from test_firmware_helpers import F3, F4, I4, S3, U6, build_firmware, load_core
 
 from plant.reference import Pipeline
 from plant.reference import allocation, controller, guard
+from plant.sensors import encode_heading
 
 N_STATES = 10_000
 
@@ -64,8 +65,7 @@ def _frames(rng, n_steps, params, pose0):
         w = J @ vb / r
         enc += w * dt * cpr / (2 * math.pi)
         theta += vb[2] * dt
-        heading = int(round(math.remainder(theta, 2 * math.pi) / 1e-4))
-        heading = max(-32768, min(32767, heading))
+        heading = encode_heading(theta, params.constants)
         gyro = int(round(math.degrees(vb[2]) * 262.144))
         ref_pos = (pose0[0] + 0.1 * t, pose0[1] + 0.05 * math.sin(t), theta + 0.01)
         ref_vel = (0.1, 0.05 * math.cos(t), vb[2])

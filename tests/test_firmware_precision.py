@@ -12,6 +12,7 @@ import pytest
 from test_firmware_helpers import F3, F4, I4, S3
 
 from plant.reference import ControllerParams, Pipeline
+from plant.sensors import encode_heading
 
 N_STEPS = 20_000
 
@@ -44,7 +45,7 @@ def rect_frames(params: ControllerParams, n_steps: int, origin=(100.0, 30.0), ya
         vb = np.array([c * vw[0] + s * vw[1], -s * vw[0] + c * vw[1], vw[2]])
         enc += J @ vb / r * dt * cpr / (2 * math.pi)
         pos = pos + vw * dt
-        heading = int(round(math.remainder(pos[2], 2 * math.pi) / 1e-4))
+        heading = encode_heading(pos[2], params.constants)
         off = 1e-3 * math.sin(0.7 * t)
         frames.append(dict(time_us=int(round(t * 1e6)),
                            ref_pos=_f32((pos[0] + off, pos[1] - off, pos[2] + 0.2 * off)),

@@ -119,21 +119,22 @@ def _with(params, guard_dist):
     return dataclasses.replace(params, GUARD_DIST=guard_dist)
 
 
-@pytest.mark.parametrize("heading", [0, 7853, 7854, 23561, 23562, 32767, -7854, -23562, -32768, 15708, -15708])
+@pytest.mark.parametrize("heading", [0, 1, -1, 8192, -8192, 16383, 16384, -16384, -16385, 32767, -32768])
 def test_heading_quadrant_edges_track_reference(heading):
-    """Headings at the integer quadrant edges of the sin/cos reduction: torques as the reference's."""
+    """Headings at the quadrant edges of the binary angle (the table's two top bits): torques as the reference's."""
     build_firmware()
     core = load_core()
     core.mh_init()
     params = ControllerParams.from_toml()
-    pose0 = (0.0, 0.0, heading * 1e-4)
+    lsb = params.constants.HEADING_RAD_PER_LSB
+    pose0 = (0.0, 0.0, heading * lsb)
     core.mh_reset(F3(*pose0))
     ref = Pipeline(params)
     ref.reset(pose0)
     worst = 0.0
     for k in range(3):
         f = _frame(k, heading=heading - 3 * k if heading > 0 else heading + 3 * k)
-        f["ref_pos"] = [0.1, 0.0, float(ctypes.c_float(heading * 1e-4).value)]
+        f["ref_pos"] = [0.1, 0.0, float(ctypes.c_float(heading * lsb).value)]
         torque, status = F4(), ctypes.c_uint8()
         core.mh_step(f["time_us"], F3(*f["ref_pos"]), F3(*f["ref_vel"]), F3(*f["ref_acc"]), I4(*f["enc"]),
                      S3(*f["acc"]), f["gyro_z"], f["heading"], torque, ctypes.byref(status))

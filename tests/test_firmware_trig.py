@@ -1,9 +1,8 @@
-"""The heading sin/cos of the firmware (core/trig.h, mh_sincos_heading with the knot table of
-core/trig_table.h) against math.sin/cos of the exact angle lsb * 1e-4, for every int16 sample."""
+"""The heading sin/cos of the firmware (core/trig.h mh_sincos_heading, the generated quarter-wave table
+read by core/trig_table.cpp) against sin/cos of the binary angle 2 pi lsb / 65536, for every int16 sample."""
 from __future__ import annotations
 
 import math
-import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -11,8 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.test_firmware_helpers import build_firmware
+
 ROOT = Path(__file__).resolve().parents[1]
 CORE = ROOT / "firmware" / "core"
+GEN = ROOT / "build" / "gen" / "c"
 OUT = ROOT / "build" / "test_trig"
 
 PROBE = r"""
@@ -30,43 +32,38 @@ int main(void)
 """
 
 
-def test_knot_table_entries_are_float32_of_sin_cos():
-    text = (CORE / "trig_table.h").read_text()
-    pairs = re.findall(r"\{([-0-9.e]+)f, ([-0-9.e]+)f\}, /\* (\d+) \*/", text)
-    assert len(pairs) == 32
-    for s, c, k in pairs:
-        a = 256 * int(k) * 1e-4
-        assert np.float32(float(s)) == np.float32(math.sin(a)), f"knot {k}: sin"
-        assert np.float32(float(c)) == np.float32(math.cos(a)), f"knot {k}: cos"
-
-
 @pytest.fixture(scope="module")
 def heading_sincos() -> np.ndarray:
     """(65536, 2) float32 sin, cos of every heading sample, from the firmware's code built for the host."""
     cxx = shutil.which("g++")
-    if cxx is None:
-        pytest.skip("g++ not installed")
+    assert cxx, "g++ is installed by tools/setup.sh"
+    build_firmware()  # generates build/gen/c/sin_table_gen.h
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "probe.cpp").write_text(PROBE)
     exe = OUT / "probe"
-    subprocess.run([cxx, "-O2", "-ffp-contract=off", "-fno-fast-math", "-I", str(CORE), str(OUT / "probe.cpp"),
-                    "-o", str(exe)], check=True)
+    subprocess.run([cxx, "-O2", "-std=gnu++14", "-ffp-contract=off", "-fno-fast-math", "-I", str(CORE), "-I", str(GEN),
+                    str(OUT / "probe.cpp"), str(CORE / "trig_table.cpp"), "-o", str(exe)], check=True)
     out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
     return np.array([[float(v) for v in line.split()] for line in out.splitlines()], dtype=np.float32)
 
 
-def test_heading_sincos_is_within_three_ulp_of_the_exact_angle(heading_sincos):
+def test_heading_sincos_is_the_float32_rounding_of_the_exact_angle(heading_sincos):
+    """Every sample: sin and cos are the float32 roundings of the exact values (0 ulp)."""
     lsb = np.arange(-32768, 32768)
-    exact = np.stack([np.sin(lsb * 1e-4), np.cos(lsb * 1e-4)], axis=1)
-    ulp = np.spacing(np.abs(exact).astype(np.float32)).astype(np.float64)
-    err_ulp = np.abs(heading_sincos.astype(np.float64) - exact) / ulp
-    assert err_ulp.max() < 3.0, f"worst {err_ulp.max():.2f} ulp at lsb {lsb[err_ulp.max(axis=1).argmax()]}"
-    # absolute: better than the float32 rounding of the angle itself (up to 1.2e-7 rad near pi)
-    assert np.abs(heading_sincos - exact).max() < 1.2e-7
+    angle = 2.0 * np.pi * lsb / 65536.0
+    exact = np.stack([np.sin(angle), np.cos(angle)], axis=1)
+    exact[np.abs(exact) < 1e-15] = 0.0  # the zeros at whole quarter turns (float64's pi leaves 1e-16)
+    exact = exact.astype(np.float32)
+    bad = np.flatnonzero((heading_sincos != exact).any(axis=1))
+    assert bad.size == 0, f"{bad.size} samples differ, first lsb {lsb[bad[0]]}: {heading_sincos[bad[0]]} vs {exact[bad[0]]}"
 
 
-def test_heading_sincos_keeps_small_angles_relative(heading_sincos):
-    """Around 0 (knot 0) sin is the series of b itself: a heading of 1 LSB gives sin = 1e-4 to 1 ulp."""
+def test_heading_sincos_quadrant_edges(heading_sincos):
+    """The quadrant comes from the top two bits: exact 0, +-1 at the quarter turns, and +-pi at -32768."""
+    at = {lsb: heading_sincos[lsb + 32768] for lsb in (0, 16384, -16384, -32768)}
+    assert tuple(at[0]) == (0.0, 1.0)
+    assert at[16384][0] == 1.0 and at[16384][1] == 0.0
+    assert at[-16384][0] == -1.0 and at[-16384][1] == 0.0
+    assert at[-32768][0] == 0.0 and at[-32768][1] == -1.0
     one = heading_sincos[32768 + 1]
-    assert abs(float(one[0]) - math.sin(1e-4)) <= float(np.spacing(np.float32(1e-4)))
-    assert one[1] == np.float32(math.cos(1e-4))
+    assert one[0] == np.float32(math.sin(2 * math.pi / 65536)) and one[1] == np.float32(math.cos(2 * math.pi / 65536))

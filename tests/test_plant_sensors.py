@@ -4,7 +4,7 @@ import math
 import pytest
 
 from plant.params import HilConstants
-from plant.sensors import (SensorConfig, SensorSuite, encode_imu, encode_range, encoder_ticks, ranger_distances,
+from plant.sensors import (SensorConfig, SensorSuite, encode_heading, encode_imu, encode_range, encoder_ticks, ranger_distances,
                            ray_to_walls)
 from plant.world import World, WorldConfig
 
@@ -48,7 +48,11 @@ def test_imu_quantization_and_clipping():
     acc, gyro, heading = encode_imu((9.80665, -100.0, 9.80665), math.radians(10.0), 4.0, C)
     assert acc == (4096, -32768, 4096)
     assert gyro == round(10.0 * 262.144)
-    assert heading == round((4.0 - 2 * math.pi) / 1e-4)
+    assert heading == round((4.0 - 2 * math.pi) / (2 * math.pi / 65536))
+    # a binary angle: +pi wraps to the int16's -32768, and whole turns vanish
+    assert encode_heading(math.pi, C) == -32768
+    assert encode_heading(math.pi - 2 * math.pi / 65536, C) == 32767
+    assert encode_heading(1.0 + 6 * math.pi, C) == encode_heading(1.0, C) == round(65536 / (2 * math.pi))
     _, gyro, _ = encode_imu((0, 0, 0), math.radians(500.0), 0.0, C)
     assert gyro == 32767
 

@@ -27,10 +27,12 @@ def test_estimator_straight_motion():
 
 
 def test_estimator_strafe_and_heading_unwrap():
-    st = estimator.update(estimator.reset((0, 0, 3.1)), frame(heading=31000), CP)
-    st = estimator.update(st, frame(enc=(-5, 5, 5, -5), heading=-31000), CP)   # crosses +-pi
-    assert st.pos[2] == pytest.approx(2 * math.pi - 3.1, abs=1e-12)
-    # body +y motion seen at theta_mid ~ pi: world velocity points to -y
+    a = 32336 * 2 * math.pi / 65536                                          # 3.1003 rad
+    st = estimator.update(estimator.reset((0, 0, 3.1)), frame(heading=32336), CP)
+    assert st.pos[2] == pytest.approx(a, abs=1e-12)
+    st = estimator.update(st, frame(enc=(-5, 5, 5, -5), heading=-32336), CP)   # crosses +-pi
+    assert st.pos[2] == pytest.approx(2 * math.pi - a, abs=1e-12)
+    # body +y motion seen at headings either side of pi: world velocity points to -y
     assert st.vel[1] < 0 and abs(st.vel[0]) < abs(st.vel[1])
 
 

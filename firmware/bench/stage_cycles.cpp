@@ -59,7 +59,10 @@ int main(void)
     put_line("estimator_update", board_cycles() - t0);
 
     const float p[3] = {pl.est.x.hi, pl.est.y.hi, pl.est.theta};
-    ControlInput ci = {p, pl.est.vel, in.ref_pos, in.ref_vel, in.ref_acc, {pl.est.x.lo, pl.est.y.lo}, s, c};
+    ControlInput ci = {p, pl.est.vel, in.ref_pos, in.ref_vel, in.ref_acc, {pl.est.x.lo, pl.est.y.lo}, s, c, 0.0f, 0.0f};
+    t0 = board_cycles();
+    control_heading(ci, s, c);
+    put_line("control_heading", board_cycles() - t0);
     ControlOutput co;
     float lam[3];
     adapt_values(pl.adapt, lam);
@@ -67,17 +70,13 @@ int main(void)
     controller_tau_bar(ci, lam, model, co);
     put_line("controller_tau_bar", board_cycles() - t0);
     t0 = board_cycles();
-    controller_adapt(pl.adapt, co, model, pl.est.dt, pl.est.dt_nominal);
+    controller_adapt(pl.adapt, co.grad, model, pl.est.dt, pl.est.dt_nominal);
     put_line("controller_adapt", board_cycles() - t0);
     t0 = board_cycles();
-    float tb[2];
-    to_body(s, c, co.tau_bar, tb);
-    put_line("to_body", board_cycles() - t0);
-    t0 = board_cycles();
-    const uint8_t gs = guard_apply(pl.ranges, 0, model, tb);
+    const uint8_t gs = guard_apply(pl.ranges, 0, model, co.tau_pq);
     put_line("guard_apply_off", board_cycles() - t0);
     t0 = board_cycles();
-    allocation_wheel_torques(tb, co.tau_bar[2], in.ref_vel, s, c, model, torque);
+    allocation_wheel_torques(co.tau_pq, co.tau2, in.ref_vel, ci.cms, ci.spc, model, torque);
     put_line("allocation", board_cycles() - t0);
     t0 = board_cycles();
     fault_sincos(p[2], &s, &c);

@@ -1,28 +1,28 @@
 /* Stage 4: X^T X = diag(4, 4, 4 L^2), so the minimum-norm allocation needs no inverse.
- * The factor r is folded into the constants (T_i = r tau_i directly); sign and limit tests
- * run on the float bits. */
+ * tau_bar[0:2] arrives as (P, Q) = (b0 + b1, b0 - b1) of its body components, which are J's
+ * wheel sums themselves; the factor r is folded into the constants (T_i = r tau_i directly);
+ * sign and limit tests run on the float bits. */
 #include "allocation.h"
 #include "mathf.h"
 
-/** Wheel values from body components with J's +-1 pattern: FL q-l, FR p+l, RL p-l, RR q+l. */
-static inline void wheel_pattern(float b0, float b1, float l, float out[4])
+/** Wheel values in J's +-1 pattern from (P, Q) = (b0 + b1, b0 - b1) of body components and the yaw
+ *  part l: FL q-l, FR p+l, RL p-l, RR q+l. */
+static inline void wheel_pattern(float p, float q, float l, float out[4])
 {
-    const float p = b0 + b1, q = b0 - b1;
     out[0] = q - l;
     out[1] = p + l;
     out[2] = p - l;
     out[3] = q + l;
 }
 
-uint8_t allocation_wheel_torques(const float tb[2], float tau_bar2, const float vr[3], float sin_theta,
-                                 float cos_theta, const Model &m, float torque[4])
+uint8_t allocation_wheel_torques(const float tau_pq[2], float tau2, const float vr[3], float cms, float spc,
+                                 const Model &m, float torque[4])
 {
-    const float sn = sin_theta, cs = cos_theta;
-    wheel_pattern(m.r_quarter * tb[0], m.r_quarter * tb[1], m.r_over_4l * tau_bar2, torque);
+    wheel_pattern(m.r_quarter * tau_pq[0], m.r_quarter * tau_pq[1], m.r_over_4l * tau2, torque);
 
     /* r times the desired wheel rates, J R^T vr, against deadband * r */
     float wd_r[4];
-    wheel_pattern(cs * vr[0] + sn * vr[1], cs * vr[1] - sn * vr[0], m.lever * vr[2], wd_r);
+    wheel_pattern(cms * vr[0] + spc * vr[1], spc * vr[0] - cms * vr[1], m.lever * vr[2], wd_r);
     const uint32_t band = f_bits(m.fric_band_r);
     const uint32_t lim = f_bits(m.tau_max);
 

@@ -5,8 +5,9 @@
 
 enum { ALLOC_SATURATED = 8 };
 
-/** Wheel torques T_i (N.m, clipped at TAU_MAX) from tau_bar (tb = its [0:2] in the body frame,
- *  R(theta)^T tau_bar[0:2], and tau_bar2) and the world reference velocity vr; returns
+/** Wheel torques T_i (N.m, clipped at TAU_MAX) from tau_bar (tau_pq = its [0:2] as (P, Q), the sum
+ *  and difference of the body-frame components R(theta)^T tau_bar[0:2], and tau2 = tau_bar[2]) and
+ *  the world reference velocity vr (cms, spc = cos - sin, cos + sin of theta); returns
  *  ALLOC_SATURATED if any wheel was clipped (NaN is forced to 0 and counts as a clip). */
-uint8_t allocation_wheel_torques(const float tb[2], float tau_bar2, const float vr[3], float sin_theta,
-                                 float cos_theta, const Model &m, float torque[4]);
+uint8_t allocation_wheel_torques(const float tau_pq[2], float tau2, const float vr[3], float cms, float spc,
+                                 const Model &m, float torque[4]);

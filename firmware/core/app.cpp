@@ -40,8 +40,7 @@ static void send_telemetry(App &app)
     if (!app.model.adaptive)
         for (uint8_t i = 0; i < 3; ++i) lam[i] = app.model.lam0[i];
     const EstimatorState &est = app.pipeline.est;
-    pos[0] = comp_value(est.x);
-    pos[1] = comp_value(est.y);
+    estimator_position(est, pos);
     pos[2] = est.theta;
     const LinkCounters &c = app.link.count;
     mavlink_msg_hil_telemetry_pack_chan(

@@ -12,6 +12,31 @@ void adapt_values(const AdaptState &a, float out[3])
     for (uint8_t i = 0; i < 3; ++i) out[i] = lazy_value(a.lam[i]);
 }
 
+void control_heading(ControlInput &ci, float sin_theta, float cos_theta)
+{
+    ci.sin_theta = sin_theta;
+    ci.cos_theta = cos_theta;
+    ci.cms = cos_theta - sin_theta;
+    ci.spc = cos_theta + sin_theta;
+}
+
+void tau_world(const float pq[2], float tau2, float sin_theta, float cos_theta, float out[3])
+{
+    const float b0 = f_half(pq[0] + pq[1]), b1 = f_half(pq[0] - pq[1]);
+    out[0] = cos_theta * b0 - sin_theta * b1;
+    out[1] = sin_theta * b0 + cos_theta * b1;
+    out[2] = tau2;
+}
+
+/* In (P, Q) = (b0 + b1, b0 - b1) of body-frame components b = R^T u, a world vector u is
+ * P = (c - s) u0 + (c + s) u1, Q = (c + s) u0 - (c - s) u1. Omega's rotating column
+ * [-(s+c) a2 - (c-s) w v_ref2, (c-s) a2 - (s+c) w v_ref2] is there the constant-free
+ * (-2 w v_ref2, -2 a2), and Omega[2][1] = -(s+c) a0 + (c-s) a1 is -Q(a_ref): so
+ *   P(tau_bar) = (M0 + lam0) P(a_ref) - 2 lam1 w v_ref2 - k_s P(s)
+ *   Q(tau_bar) = (M0 + lam0) Q(a_ref) - 2 lam1 a2        - k_s Q(s)
+ *   tau_bar2   = (J0 + lam2) a2 - lam1 Q(a_ref) - k_s s2
+ *   Omega^T s  = [a_ref[0:2] . s[0:2], -w v_ref2 P(s) - a2 Q(s) - Q(a_ref) s2, a2 s2]
+ * (the body-frame dot product is (P P' + Q Q') / 2). */
 void controller_tau_bar(const ControlInput &in, const float lam[3], const Model &m, ControlOutput &out)
 {
     float pe[3], ve[3], kpe[3], aref[3];
@@ -24,48 +49,38 @@ void controller_tau_bar(const ControlInput &in, const float lam[3], const Model 
     /* k pe, k ve, ks s: exponent additions when the gains are powers of two (PD_RATIO = 1
      * and BETA = 0.5 by default), bit-identical to the multiplies */
     const Gain &kg = m.k_pd_gain;
+    float *s = out.s;
     for (uint8_t i = 0; i < 3; ++i) {
         kpe[i] = gain_mul(kg, pe[i]);
-        out.s[i] = ve[i] + kpe[i];
+        s[i] = ve[i] + kpe[i];
         aref[i] = in.ar[i] - gain_mul(kg, ve[i]);
     }
-    const float vref2 = in.vr[2] - kpe[2]; /* only v_ref[2] = vr[2] - k pe[2] enters Omega */
-    const float sn = in.sin_theta, cs = in.cos_theta;
-    const float spc = sn + cs, cms = cs - sn;
-    const float w = in.v[2];
-    const float wv = w * vref2;
-    float (*om)[3] = out.omega;
-    om[0][0] = aref[0];
-    om[0][1] = -spc * aref[2] - cms * wv;
-    om[0][2] = 0.0f;
-    om[1][0] = aref[1];
-    om[1][1] = cms * aref[2] - spc * wv;
-    om[1][2] = 0.0f;
-    om[2][0] = 0.0f;
-    om[2][1] = -spc * aref[0] + cms * aref[1];
-    om[2][2] = aref[2];
-
-    /* Omega's first column / last entry repeat a_ref: (G0 + diag(lam0, lam0, lam2)) a_ref */
+    const float wv = in.v[2] * (in.vr[2] - kpe[2]); /* w v_ref2: only v_ref[2] enters Omega */
+    const float a2 = aref[2];
+    const float cms = in.cms, spc = in.spc;
+    const float pa = cms * aref[0] + spc * aref[1];
+    const float qa = spc * aref[0] - cms * aref[1];
+    const float ps = cms * s[0] + spc * s[1];
+    const float qs = spc * s[0] - cms * s[1];
     const Gain &ks = m.k_s_gain;
     const float m_lin = m.m0 + lam[0];
-    out.tau_bar[0] = (m_lin * aref[0] + om[0][1] * lam[1]) - gain_mul(ks, out.s[0]);
-    out.tau_bar[1] = (m_lin * aref[1] + om[1][1] * lam[1]) - gain_mul(ks, out.s[1]);
-    out.tau_bar[2] = ((m.j0 + lam[2]) * aref[2] + om[2][1] * lam[1]) - gain_mul(ks, out.s[2]);
+    const float lam1 = lam[1];
+    out.tau_pq[0] = (m_lin * pa - f_mul_pow2(lam1 * wv, 1, 2.0f)) - gain_mul(ks, ps);
+    out.tau_pq[1] = (m_lin * qa - f_mul_pow2(lam1 * a2, 1, 2.0f)) - gain_mul(ks, qs);
+    out.tau2 = ((m.j0 + lam[2]) * a2 - qa * lam1) - gain_mul(ks, s[2]);
+    if (!m.adaptive) return;
+    out.grad[0] = aref[0] * s[0] + aref[1] * s[1];
+    out.grad[1] = -(wv * ps + a2 * qs) - qa * s[2];
+    out.grad[2] = a2 * s[2];
 }
 
-void controller_adapt(AdaptState &a, const ControlOutput &out, const Model &m, float dt, uint8_t dt_nominal)
+void controller_adapt(AdaptState &a, const float grad[3], const Model &m, float dt, uint8_t dt_nominal)
 {
     if (!m.adaptive) return;
-    const float (*om)[3] = out.omega;
-    const float *s = out.s;
-    const float g0 = om[0][0] * s[0] + om[1][0] * s[1];
-    const float g1 = om[0][1] * s[0] + om[1][1] * s[1] + om[2][1] * s[2];
-    const float g2 = om[2][2] * s[2];
-    float k[3];
-    for (uint8_t i = 0; i < 3; ++i) k[i] = dt_nominal ? m.dt_gamma_inv[i] : dt * m.gamma_inv[i];
-    lazy_add(a.lam[0], -k[0] * g0);
-    lazy_add(a.lam[1], -k[1] * g1);
-    lazy_add(a.lam[2], -k[2] * g2);
+    for (uint8_t i = 0; i < 3; ++i) {
+        const float k = dt_nominal ? m.dt_gamma_inv[i] : dt * m.gamma_inv[i];
+        lazy_add(a.lam[i], -k * grad[i]);
+    }
     /* one component folded per step, on steps 0, 1, 2 of every ADAPT_FOLD_EVERY (so no step pays
      * for all three) */
     if (a.since_fold < 3) lazy_fold(a.lam[a.since_fold]);

@@ -17,15 +17,21 @@ struct ControlInput {
     const float *p, *v, *pr, *vr, *ar;  /* each [3] */
     float p_lo[2];                      /* low parts of x, y: the position is p[0:2] + p_lo */
     float sin_theta, cos_theta;         /* of p[2] */
+    float cms, spc;                     /* cos - sin, cos + sin: the (P, Q) coordinates' rotation */
 };
 
-/** Results kept for adaptation and telemetry. */
+/** The controller's results. tau_bar[0:2] is held as (P, Q) = (b0 + b1, b0 - b1) of its body-frame
+ *  components b = R(theta)^T tau_bar[0:2]: the coordinates of the wheel pattern, where the regressor's
+ *  rotating column is constant (PIPELINE.md stage 2, firmware note). */
 struct ControlOutput {
-    float tau_bar[3];
-    float s[3];
-    float omega[3][3];  /* regressor, for the adaptation step */
+    float tau_pq[2];
+    float tau2;     /* tau_bar[2] */
+    float s[3];     /* sliding variable, world frame */
+    float grad[3];  /* Omega^T s, for the adaptation step (AH2 only) */
 };
 
+/** cos - sin and cos + sin of the heading into ci (what the (P, Q) coordinates need). */
+void control_heading(ControlInput &ci, float sin_theta, float cos_theta);
 /** Lambda_hat = LAM0 (HIL_RESET, change of CTRL_MODE or LAM0_*). */
 void adapt_reset(AdaptState &a, const Model &m);
 /** Current Lambda_hat values into out[3]. */
@@ -34,4 +40,6 @@ void adapt_values(const AdaptState &a, float out[3]);
 void controller_tau_bar(const ControlInput &in, const float lam[3], const Model &m, ControlOutput &out);
 /** AH2 step: Lambda_hat += dt * (-(Gamma^-1) Omega^T s) (no-op in H2 mode); dt is the frame
  *  interval, dt_nominal says it equals Model.dt (then the precomputed dt / GAMMA_i are used). */
-void controller_adapt(AdaptState &a, const ControlOutput &out, const Model &m, float dt, uint8_t dt_nominal);
+void controller_adapt(AdaptState &a, const float grad[3], const Model &m, float dt, uint8_t dt_nominal);
+/** tau_bar in the world frame from its (P, Q) form (for telemetry and the C API, not the step). */
+void tau_world(const float pq[2], float tau2, float sin_theta, float cos_theta, float out[3]);

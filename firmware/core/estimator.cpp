@@ -2,56 +2,84 @@
 #include "estimator.h"
 #include "fault_inject.h"
 
-static const float HEADING_SCALE = MH_HEADING_RAD_PER_LSB;
+/* 2 pi / 65536 in two parts (float32(2 pi) / 65536 and the rest): count * HI + count * LO is the
+ * exact angle to one float32 rounding. float32(2 pi) alone biases theta by 2.8e-8 of itself (7e-7
+ * rad after four turns), which the adaptation integrates through s[2] */
+static_assert(MH_HEADING_LSB_PER_TURN == 65536UL, "HEADING_RAD_LO is the remainder of 2 pi / 65536");
+static const float HEADING_RAD = 6.28318530717959f / (float)MH_HEADING_LSB_PER_TURN;
+static const float HEADING_RAD_LO = -2.6679314139854693e-12f;
+
+/** theta of an unwrapped heading count. */
+static inline float heading_angle(int32_t count)
+{
+    const float n = (float)count;
+    return n * HEADING_RAD + n * HEADING_RAD_LO;
+}
 static const float GYRO_SCALE = (3.14159265358979f / 180.0f) / MH_GYRO_LSB_PER_DPS;
-static_assert(MH_HEADING_RAD_PER_LSB == 1.0e-4f, "mh_sincos_heading's quadrant limits assume 1e-4 rad per LSB");
+static const uint8_t POS_FOLD_EVERY = 16; /* steps between two folds of one coordinate */
+
+static inline void pos_set(PosSum &p, float v)
+{
+    p.hi = v;
+    p.lo = 0.0f;
+    p.ticks = 0.0f;
+}
+
+/** hi += ticks * metres per tick (its float32 part), the add's rounding error into lo (Fast2Sum:
+ *  exact while |hi| >= the displacement, or hi == 0); the constant's rest waits in p.ticks. */
+static inline void pos_add(PosSum &p, float ticks, const Model &m)
+{
+    const float d = ticks * m.dist_half_per_tick;
+    const float t = p.hi + d;
+    p.lo += d - (t - p.hi);
+    p.hi = t;
+    p.ticks += ticks;
+}
+
+/** The constant's second part on the ticks since the last fold (alone, the float32 rounding of the
+ *  metres per tick, up to 3e-8, would scale every distance travelled: 3 um per 100 m, which the
+ *  adaptation integrates), then lo into hi by Fast2Sum (lo stays a few float32 roundings). */
+static inline void pos_fold(PosSum &p, const Model &m)
+{
+    p.lo += p.ticks * m.dist_half_per_tick_lo;
+    p.ticks = 0.0f;
+    const float t = p.hi + p.lo;
+    p.lo = p.lo - (t - p.hi);
+    p.hi = t;
+}
 
 /** sin and cos of the heading sample (= of theta modulo 2 pi); crude under MH_FAULT_CHEAP_TRIG. */
-static inline void heading_sincos(int16_t lsb, float hf, float *s, float *c)
+static inline void heading_sincos(int16_t lsb, float *s, float *c)
 {
 #ifdef MH_FAULT_CHEAP_TRIG
-    (void)lsb;
-    fault_sincos(hf, s, c);
+    fault_sincos((float)lsb * HEADING_RAD, s, c);
 #else
-    (void)hf;
     mh_sincos_heading(lsb, s, c);
 #endif
 }
 
-/** d (a difference of two headings, in (-2 pi, 2 pi)) wrapped to (-pi, pi]; a wrap counts one
- *  turn up (the heading crossed pi upwards) or down. */
-static inline float wrap_turn(float d, int16_t *turns)
-{
-    const uint32_t u = f_bits(d);
-    if ((u & F_ABS) < MH_PI_BITS || u == MH_PI_BITS) return d;
-    if (u & F_SIGN) {
-        ++*turns;
-        return (d + MH_TWO_PI) + MH_TWO_PI_LO;
-    }
-    --*turns;
-    return (d - MH_TWO_PI) - MH_TWO_PI_LO;
-}
-
-/** theta - turns 2 pi (2 pi in two parts, as wrap_pi); nothing to subtract at turns 0. */
-static inline float minus_turns(float theta, int16_t turns)
-{
-    if (turns == 0) return theta;
-    const float t = (float)turns;
-    return (theta - t * MH_TWO_PI) - t * MH_TWO_PI_LO;
-}
-
 void estimator_reset(EstimatorState &st, const float pose[3])
 {
-    comp_set(st.x, pose[0]);
-    comp_set(st.y, pose[1]);
+    pos_set(st.x, pose[0]);
+    pos_set(st.y, pose[1]);
     st.theta = pose[2];
-    st.turns = 0;
+    st.heading_count = 0;
+    st.heading_prev = 0;
+    st.sin_prev = 0.0f;
+    st.cos_prev = 1.0f;
+    st.fold = 0;
     st.vel[0] = st.vel[1] = st.vel[2] = 0.0f;
     for (uint8_t i = 0; i < 4; ++i) st.enc_prev[i] = 0;
     st.prev_time_us = 0;
     st.first = 1;
     st.resync = 0;
     st.rebased = 0;
+}
+
+void estimator_position(const EstimatorState &st, float out[2])
+{
+    out[0] = st.x.hi + st.x.lo;
+    out[1] = st.y.hi + st.y.lo;
 }
 
 void estimator_rebaseline(EstimatorState &st) { st.resync = 1; }
@@ -79,62 +107,56 @@ void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_
                       float *sin_theta, float *cos_theta)
 {
     frame_interval(st, time_us, m);
-    /* theta += wrap_pi(heading - wrap_pi(theta)) (PIPELINE.md 1.1): re-anchored on the heading
-     * every step (theta's own float32 roundings never accumulate). wrap_pi(theta) is theta -
-     * turns 2 pi with the whole turns counted as the heading wraps, so a many-turn theta needs
-     * no general wrap (ceilf and a division) in the step */
-    const float heading = (float)in.heading * HEADING_SCALE;
-    float increment;
-    if (st.first) { /* from the reset pose, or the kept theta on a re-baseline */
-        increment = wrap_pi(heading - wrap_pi(st.theta));
-        st.theta += increment;
-        st.turns = (int16_t)lrintf((st.theta - heading) * MH_INV_TWO_PI);
-    } else {
-        increment = wrap_turn(heading - minus_turns(st.theta, st.turns), &st.turns);
-        st.theta += increment;
-    }
-    /* sin/cos of theta from the heading sample (theta = heading modulo 2 pi) */
-    heading_sincos(in.heading, heading, sin_theta, cos_theta);
-    if (st.first) { /* only the encoder baseline (and theta by the rule above); at rest */
+    heading_sincos(in.heading, sin_theta, cos_theta);
+    if (st.first) {
+        /* theta = theta + wrap_pi(heading - theta) (PIPELINE.md 1.1) from the reset pose, as a whole
+         * count: the heading sample plus the turns that bring it nearest theta. Then only the
+         * encoder baseline; at rest */
+        const float turns = (st.theta - (float)in.heading * HEADING_RAD) * MH_INV_TWO_PI;
+        st.heading_count = (int32_t)in.heading + lrintf(turns) * (int32_t)MH_HEADING_LSB_PER_TURN;
+        st.theta = heading_angle(st.heading_count);
+        st.heading_prev = in.heading;
+        st.sin_prev = *sin_theta;
+        st.cos_prev = *cos_theta;
         for (uint8_t i = 0; i < 4; ++i) st.enc_prev[i] = in.enc[i];
         st.vel[0] = st.vel[1] = st.vel[2] = 0.0f;
         st.first = 0;
         return;
     }
+    /* theta += wrap_pi(heading - theta): the binary angle wraps as an int16, so the increment is
+     * an integer difference and theta one rounding of the unwrapped count (nothing accumulates) */
+    st.heading_count += (int16_t)(uint16_t)((uint16_t)in.heading - (uint16_t)st.heading_prev);
+    st.heading_prev = in.heading;
+    st.theta = heading_angle(st.heading_count);
+
     /* integer tick sums first (exact), then one conversion each: the pseudo-inverse of J
-     * (rows [1,-1,-L] [1,1,L] [1,1,-L] [1,-1,L]) on w_i = ticks_i * enc_to_rate */
+     * (rows [1,-1,-L] [1,1,L] [1,1,-L] [1,-1,L]) on the wheel ticks */
     uint32_t d[4];
     for (uint8_t i = 0; i < 4; ++i) {
         d[i] = (uint32_t)in.enc[i] - (uint32_t)st.enc_prev[i];
         st.enc_prev[i] = in.enc[i];
     }
-    const int32_t sum0 = (int32_t)(d[0] + d[1] + d[2] + d[3]);
-    const int32_t sum1 = (int32_t)((d[1] + d[2]) - (d[0] + d[3]));
-    /* body displacement in ticks (sum0, sum1 exact), rotated to the world with theta_mid below */
-    const float t0 = (float)sum0;
-    const float t1 = (float)sum1;
+    const float t0 = (float)(int32_t)(d[0] + d[1] + d[2] + d[3]);
+    const float t1 = (float)(int32_t)((d[1] + d[2]) - (d[0] + d[3]));
     /* the body yaw rate sum(J_i2 w_i)/(4 L^2) is not needed: theta' comes from the gyro */
 
-    /* theta_mid = theta - h with h = half the increment: a small-angle rotation of (s, c),
-     * nothing at all when the heading did not change (compares on the float bits) */
-    const float h = f_half(increment);
-    const uint32_t h_abs = f_bits(h) & F_ABS;
-    float s = *sin_theta, c = *cos_theta;
-    if (h_abs == 0) {
-    } else if (h_abs <= f_bits(MH_SMALL_ANGLE)) {
-        mh_rotate_back(*sin_theta, *cos_theta, h, &s, &c);
-    } else {
-        fault_sincos(heading - h, &s, &c);
-    }
-    const float ux = c * t0 - s * t1; /* world displacement, ticks */
-    const float uy = s * t0 + c * t1;
-    const float per_tick = st.dt_nominal ? m.vel_per_tick : m.dist_per_tick / st.dt;
+    /* body to world by the chord: the mean of the rotations at the last and this heading (PIPELINE.md
+     * 1.5); the sums here, the 1/2 in the per-tick constants */
+    const float c2 = st.cos_prev + *cos_theta;
+    const float s2 = st.sin_prev + *sin_theta;
+    st.sin_prev = *sin_theta;
+    st.cos_prev = *cos_theta;
+    const float ux = c2 * t0 - s2 * t1; /* twice the world displacement, ticks */
+    const float uy = s2 * t0 + c2 * t1;
+    const float per_tick = st.dt_nominal ? m.vel_half_per_tick : m.dist_half_per_tick / st.dt;
     st.vel[0] = per_tick * ux;
     st.vel[1] = per_tick * uy;
     st.vel[2] = (float)in.gyro_z * GYRO_SCALE;
-    /* x += v dt as a displacement: ticks times the metres per tick in two parts, a 12-bit hi
-     * (exact product for whole ticks) and the rest into the low part, so neither the rounding
-     * of one float32 constant nor of a repeated product biases the position over a long run */
-    comp_add(st.x, ux * m.dist_per_tick_hi12, ux * m.dist_per_tick_lo);
-    comp_add(st.y, uy * m.dist_per_tick_hi12, uy * m.dist_per_tick_lo);
+    /* x += v dt as a displacement, compensated; one of x, y folds on two steps of every
+     * POS_FOLD_EVERY, so no step pays for both */
+    pos_add(st.x, ux, m);
+    pos_add(st.y, uy, m);
+    if (st.fold == 0) pos_fold(st.x, m);
+    else if (st.fold == 1) pos_fold(st.y, m);
+    if (++st.fold >= POS_FOLD_EVERY) st.fold = 0;
 }

@@ -4,11 +4,22 @@
 #include "mathf.h"
 #include "params.h"
 
-/** Estimator memory between frames; position is a compensated sum (hi + lo). */
+/** One position coordinate as hi + lo: every displacement is added to hi by Fast2Sum, its exact
+ *  rounding error into lo (so nothing biases the sum, even a constant addend whose roundings repeat);
+ *  ticks sums the displacements in ticks since the last fold, for the second part of the
+ *  metres-per-tick constant, added at the fold. */
+struct PosSum {
+    float hi, lo, ticks;
+};
+
+/** Estimator memory between frames. */
 struct EstimatorState {
-    CompSum x, y;
-    float theta;       /* unwrapped */
-    int16_t turns;     /* whole turns in theta: theta - turns 2 pi is within (-pi, pi] (to rounding) */
+    PosSum x, y;
+    float theta;           /* unwrapped: heading_count * 2 pi / HEADING_LSB_PER_TURN */
+    int32_t heading_count; /* the heading unwrapped, in LSB (whole turns of HEADING_LSB_PER_TURN) */
+    int16_t heading_prev;  /* the last frame's heading sample */
+    float sin_prev, cos_prev; /* of the last frame's heading: where this interval's rotation starts */
+    uint8_t fold;          /* position fold schedule: x on step 0, y on step 1 of POS_FOLD_EVERY */
     float vel[3];      /* world frame x', y', theta' */
     int32_t enc_prev[4];
     uint32_t prev_time_us; /* time_us of the last frame */
@@ -32,6 +43,8 @@ void estimator_reset(EstimatorState &st, const float pose[3]);
 /** After a link loss: the next update still integrates the whole displacement since the last
  *  frame (the encoders count through the loss), but does not feed the adaptation. */
 void estimator_rebaseline(EstimatorState &st);
+/** Position as hi + lo rounded to float32 (for reporting). */
+void estimator_position(const EstimatorState &st, float out[2]);
 /** Advance the estimate by the frame stamped time_us; dt = its interval from the last frame
  *  (1/CTRL_RATE when 0; above LINK_LOSS_N periods: the real interval, and no adaptation on that
  *  step). Writes sin/cos of the new theta. */

@@ -1,6 +1,7 @@
 /* Stage 3: remove force toward a near wall and push back in proportion to the intrusion.
- * Worked in the body frame (the caller rotates tau_bar there once, for allocation too), where
- * the rangers' bearings (0, pi, +-pi/2) are axes: the projection and push-back are single adds. */
+ * Worked in the body frame, where the rangers' bearings (0, pi, +-pi/2) are axes: the projection
+ * and push-back are single adds. tau_bar[0:2] comes as (P, Q) (sum and difference of the body
+ * components) and goes back so; the conversion costs four adds, only when a ranger acts. */
 #include "guard.h"
 #include "mathf.h"
 #include "params_gen.h"
@@ -36,16 +37,11 @@ static_assert(MH_RANGER_COUNT == 6, "RANGER_AXIS / RANGER_SIGN list six rangers"
 static constexpr int8_t RANGER_AXIS[MH_RANGER_COUNT] = {axis_of(0), axis_of(1), axis_of(2), axis_of(3), axis_of(4), axis_of(5)};
 static constexpr int8_t RANGER_SIGN[MH_RANGER_COUNT] = {sign_of(0), sign_of(1), sign_of(2), sign_of(3), sign_of(4), sign_of(5)};
 
-void to_body(float sin_theta, float cos_theta, const float tau_bar[2], float tb[2])
-{
-    tb[0] = cos_theta * tau_bar[0] + sin_theta * tau_bar[1];
-    tb[1] = cos_theta * tau_bar[1] - sin_theta * tau_bar[0];
-}
-
-__attribute__((noinline)) uint8_t guard_apply(const RangesState &r, uint32_t now_us, const Model &m, float tb[2])
+__attribute__((noinline)) uint8_t guard_apply(const RangesState &r, uint32_t now_us, const Model &m, float pq[2])
 {
     if (!r.seen) return 0;
     if ((uint32_t)(now_us - r.time_us) > m.range_timeout_us) return GUARD_RANGES_STALE;
+    float tb[2]; /* body-frame components, from (P, Q) once a ranger acts */
     /* valid echo and closer than GUARD_DIST, by integer compares (m.guard_mm_limit is the first
      * mm whose float distance mm * 0.001 is not below GUARD_DIST) */
     const uint16_t hi = m.guard_mm_limit < MH_RANGE_NO_ECHO ? m.guard_mm_limit : (uint16_t)MH_RANGE_NO_ECHO;
@@ -53,6 +49,10 @@ __attribute__((noinline)) uint8_t guard_apply(const RangesState &r, uint32_t now
     for (uint8_t i = 0; i < MH_RANGER_COUNT; ++i) {
         const uint16_t mm = r.range_mm[i];
         if (mm < MH_RANGE_MIN_MM || mm >= hi) continue;
+        if (!status) {
+            tb[0] = f_half(pq[0] + pq[1]);
+            tb[1] = f_half(pq[0] - pq[1]);
+        }
         status = GUARD_BOUNDARY;
         /* GUARD_GAIN (GUARD_DIST - mm / 1000) with both products solved once */
         const float back = m.guard_back0 - m.guard_gain_mm * (float)mm;
@@ -72,6 +72,10 @@ __attribute__((noinline)) uint8_t guard_apply(const RangesState &r, uint32_t now
             tb[0] -= back * bc;
             tb[1] -= back * bs;
         }
+    }
+    if (status) {
+        pq[0] = tb[0] + tb[1];
+        pq[1] = tb[0] - tb[1];
     }
     return status;
 }

@@ -19,9 +19,8 @@ enum { GUARD_BOUNDARY = 4, GUARD_RANGES_STALE = 32 };
 void ranges_clear(RangesState &r);
 /** Store one HIL_RANGES. */
 void ranges_store(RangesState &r, uint32_t time_us, const uint16_t range_mm[MH_RANGER_COUNT]);
-/** tau_bar[0:2] in the body frame: tb = R(theta)^T tau_bar[0:2]. */
-void to_body(float sin_theta, float cos_theta, const float tau_bar[2], float tb[2]);
-/** Apply the guard to the body-frame tau_bar tb[0:2] at frame time now_us; returns status bits.
- *  The body frame is where the rangers' directions are constant and where allocation works, so
- *  a guarded tau_bar never needs a rotation back to the world inside the step. */
-uint8_t guard_apply(const RangesState &r, uint32_t now_us, const Model &m, float tb[2]);
+/** Apply the guard at frame time now_us to tau_bar[0:2], given (and returned) as pq = (b0 + b1,
+ *  b0 - b1) of its body-frame components b = R(theta)^T tau_bar[0:2]; returns status bits. The
+ *  body frame is where the rangers' directions are constant, and (P, Q) where allocation works,
+ *  so a guarded tau_bar never needs a rotation back to the world inside the step. */
+uint8_t guard_apply(const RangesState &r, uint32_t now_us, const Model &m, float pq[2]);

@@ -18,6 +18,13 @@ static inline uint32_t f_bits(float x)
     return u;
 }
 
+/** The float whose IEEE-754 bits are u. */
+static inline float f_from_bits(uint32_t u)
+{
+    float x;
+    memcpy(&x, &u, sizeof x);
+    return x;
+}
 static const uint32_t F_SIGN = 0x80000000UL;
 static const uint32_t F_ABS = 0x7FFFFFFFUL;
 static const uint32_t F_INF = 0x7F800000UL;
@@ -40,7 +47,7 @@ static inline float wrap_pi(float a)
 }
 
 /** True when x is neither NaN nor infinite (valid without -ffast-math). */
-static inline bool is_finite(float x) { return (x - x) == 0.0f; }
+static inline bool is_finite(float x) { return (f_bits(x) & F_INF) != F_INF; }
 
 /** Compensated sum with a lazy fold: addends go into lo with one plain add (lo stays small: a
  *  few addends), and every few adds lo is folded into hi by an exact Fast2Sum. The value hi + lo
@@ -70,32 +77,6 @@ static inline void lazy_fold(LazySum &k)
     k.lo = k.lo - (t - k.hi);
     k.hi = t;
 }
-
-/** Compensated sum for a value far larger than its addends (a position 100 m out, growing by
- *  millimetres): value = hi + lo, where lo collects the exact rounding error of every add
- *  (Fast2Sum, exact while |hi| >= |addend|), so no per-step rounding can bias it. */
-struct CompSum {
-    float hi;
-    float lo;
-};
-
-static inline void comp_set(CompSum &k, float v)
-{
-    k.hi = v;
-    k.lo = 0.0f;
-}
-
-/** Add a + rest, where a is the main part and rest a tiny correction (goes straight into lo). */
-static inline void comp_add(CompSum &k, float a, float rest)
-{
-    const float t = k.hi + a;
-    k.lo += (a - (t - k.hi)) + rest;
-    k.hi = t;
-}
-
-/** hi + lo rounded to float32 (for reporting). */
-static inline float comp_value(const CompSum &k) { return k.hi + k.lo; }
-
 
 /** x * 2^e, exact, by adding e to the exponent field (~15 AVR cycles against ~200 for a float
  *  multiply); zero, subnormal, inf/NaN and an exponent leaving the normal range go through

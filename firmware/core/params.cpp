@@ -59,9 +59,9 @@ static void two_prod(float a, float b, float *p, float *e)
     *e = (((ah * bh - *p) + ah * bl) + al * bh) + al * bl;
 }
 
-/** dist_per_tick = (pi/2) r / ENC_CPR (= r/4 * 2 pi / ENC_CPR) to float32, and as a pair hi12 + lo, exact to
- *  ~1e-14 relative, so the position integral carries no bias from rounding one constant. */
-static void model_dist_per_tick(Model &m, float r, float cpr)
+/** (pi/2) r / ENC_CPR (= r/4 * 2 pi / ENC_CPR, metres per summed tick) to float32 in *hi and the
+ *  rest in *lo, hi + lo exact to ~1e-14 relative. */
+static void model_dist_per_tick(float r, float cpr, float *hi, float *lo)
 {
     const float PIO2_HI = 1.57079637f;     /* float32(pi/2) */
     const float PIO2_LO = -4.37113883e-8f; /* pi/2 - PIO2_HI */
@@ -71,13 +71,9 @@ static void model_dist_per_tick(Model &m, float r, float cpr)
     const float q = n / cpr;
     float qp, qe;
     two_prod(q, cpr, &qp, &qe);
-    const float lo = (((n - qp) - qe) + ne) / cpr;
-    /* hi keeps 12 significant bits, so hi * ticks is exact for up to 4096 ticks a step */
-    const float cq = 4097.0f * q;
-    const float hi = cq - (cq - q);
-    m.dist_per_tick = q;
-    m.dist_per_tick_hi12 = hi;
-    m.dist_per_tick_lo = (q - hi) + lo;
+    const float rest = (((n - qp) - qe) + ne) / cpr;
+    *hi = q + rest;
+    *lo = rest - (*hi - q);
 }
 
 void model_from_params(const Params &p, Model &m)
@@ -109,9 +105,12 @@ void model_from_params(const Params &p, Model &m)
     m.fric = v[P_FRIC];
     m.fric_band_r = v[P_FRIC_DEADBAND] * m.r;
     m.tau_max = v[P_TAU_MAX];
-    m.enc_to_rate = 6.28318530717959f / (v[P_ENC_CPR] * m.dt);
-    m.vel_per_tick = 0.25f * m.r * m.enc_to_rate;
-    model_dist_per_tick(m, v[P_R_WHEEL], v[P_ENC_CPR]);
+    /* the estimator sums the rotations at two headings (the chord): the 1/2 of their mean is here */
+    float dpt, dpt_lo;
+    model_dist_per_tick(v[P_R_WHEEL], v[P_ENC_CPR], &dpt, &dpt_lo);
+    m.dist_half_per_tick = 0.5f * dpt;
+    m.dist_half_per_tick_lo = 0.5f * dpt_lo;
+    m.vel_half_per_tick = m.dist_half_per_tick * rate; /* one rounding from near-exact: no scale bias */
     m.r_quarter = 0.25f * m.r;
     m.r_over_4l = m.r / (4.0f * m.lever);
     m.fric_r = m.r * m.fric;

@@ -26,11 +26,9 @@ struct Model {
     float fric;
     float fric_band_r; /* FRIC_DEADBAND * r: compare against J R^T vr without dividing */
     float tau_max;
-    float enc_to_rate; /* 2 pi / (ENC_CPR * dt): ticks per step -> rad/s */
-    float vel_per_tick; /* r/4 * enc_to_rate: summed ticks -> body velocity */
-    float dist_per_tick; /* r/4 * 2 pi / ENC_CPR: summed ticks -> body displacement */
-    float dist_per_tick_hi12; /* the same to 12 significant bits (ticks * it is exact) */
-    float dist_per_tick_lo; /* the rest: dist_per_tick_hi12 + dist_per_tick_lo ~ exact */
+    float vel_half_per_tick;  /* dist_half_per_tick * CTRL_RATE: summed ticks, chord-rotated -> world velocity */
+    float dist_half_per_tick; /* r/8 * 2 pi / ENC_CPR: the same -> world displacement */
+    float dist_half_per_tick_lo; /* the rest: dist_half_per_tick + it is exact to ~1e-14 */
     float r_quarter;   /* r / 4: tau_bar[0:2] -> wheel torque share */
     float r_over_4l;   /* r / (4 L): tau_bar[2] -> wheel torque share */
     float fric_r;      /* r * FRIC: friction compensation as wheel torque */

@@ -15,51 +15,34 @@ void pipeline_reset(Pipeline &pl, const Model &m, const float pose[3])
 {
     estimator_reset(pl.est, pose);
     adapt_reset(pl.adapt, m);
-    for (uint8_t i = 0; i < 3; ++i) pl.tau_ctrl[i] = pl.s[i] = 0.0f;
-    pl.tau_body[0] = pl.tau_body[1] = 0.0f;
-    pl.guarded = 0;
+    for (uint8_t i = 0; i < 3; ++i) pl.s[i] = 0.0f;
+    pl.tau_pq[0] = pl.tau_pq[1] = pl.tau2 = 0.0f;
     pl.sin_theta = 0.0f;
     pl.cos_theta = 1.0f;
 }
 
-/** Controller, guard and allocation; tau_body gets the guarded tau_bar[0:2] in the body frame
- *  (co.tau_bar stays the controller's world-frame value). */
+/** Controller, guard and allocation; co.tau_pq ends as the guarded tau_bar[0:2]. */
 static uint8_t control_stages(const RangesState &ranges, const Model &m, uint32_t time_us,
-                              const ControlInput &ci, const float lam[3], ControlOutput &co,
-                              float tau_body[2], float torque[4])
+                              const ControlInput &ci, const float lam[3], ControlOutput &co, float torque[4])
 {
     controller_tau_bar(ci, lam, m, co);
-    to_body(ci.sin_theta, ci.cos_theta, co.tau_bar, tau_body);
-    uint8_t status = guard_apply(ranges, time_us, m, tau_body);
-    status |= allocation_wheel_torques(tau_body, co.tau_bar[2], ci.vr, ci.sin_theta, ci.cos_theta, m, torque);
+    uint8_t status = guard_apply(ranges, time_us, m, co.tau_pq);
+    status |= allocation_wheel_torques(co.tau_pq, co.tau2, ci.vr, ci.cms, ci.spc, m, torque);
     return status;
-}
-
-/** The guarded tau_bar in the world frame: the controller's when the guard did not act, else the
- *  guard's body-frame result rotated back (only when someone reads it, not in the step). */
-static void world_tau_bar(const float tau_ctrl[3], const float tau_body[2], uint8_t guarded,
-                          float sin_theta, float cos_theta, float out[3])
-{
-    if (guarded) {
-        out[0] = cos_theta * tau_body[0] - sin_theta * tau_body[1];
-        out[1] = sin_theta * tau_body[0] + cos_theta * tau_body[1];
-    } else {
-        out[0] = tau_ctrl[0];
-        out[1] = tau_ctrl[1];
-    }
-    out[2] = tau_ctrl[2];
 }
 
 void pipeline_tau_bar(const Pipeline &pl, float out[3])
 {
-    world_tau_bar(pl.tau_ctrl, pl.tau_body, pl.guarded, pl.sin_theta, pl.cos_theta, out);
+    tau_world(pl.tau_pq, pl.tau2, pl.sin_theta, pl.cos_theta, out);
 }
 
 uint8_t pipeline_step(Pipeline &pl, const Model &m, const StepInput &in, float torque[4])
 {
     fault_slow_step();
     ControlInput ci;
-    estimator_update(pl.est, in.sensors, in.time_us, m, &ci.sin_theta, &ci.cos_theta);
+    float sn, cs;
+    estimator_update(pl.est, in.sensors, in.time_us, m, &sn, &cs);
+    control_heading(ci, sn, cs);
     const float p[3] = {pl.est.x.hi, pl.est.y.hi, pl.est.theta};
     ci.p = p;
     ci.p_lo[0] = pl.est.x.lo;
@@ -72,15 +55,14 @@ uint8_t pipeline_step(Pipeline &pl, const Model &m, const StepInput &in, float t
     if (m.adaptive) adapt_values(pl.adapt, lam);
     else for (uint8_t i = 0; i < 3; ++i) lam[i] = m.lam0[i];
     ControlOutput co;
-    const uint8_t status = control_stages(pl.ranges, m, in.time_us, ci, lam, co, pl.tau_body, torque);
-    if (!pl.est.rebased) controller_adapt(pl.adapt, co, m, pl.est.dt, pl.est.dt_nominal);
-    for (uint8_t i = 0; i < 3; ++i) {
-        pl.tau_ctrl[i] = co.tau_bar[i];
-        pl.s[i] = co.s[i];
-    }
-    pl.guarded = (status & GUARD_BOUNDARY) ? 1 : 0;
-    pl.sin_theta = ci.sin_theta;
-    pl.cos_theta = ci.cos_theta;
+    const uint8_t status = control_stages(pl.ranges, m, in.time_us, ci, lam, co, torque);
+    if (!pl.est.rebased) controller_adapt(pl.adapt, co.grad, m, pl.est.dt, pl.est.dt_nominal);
+    for (uint8_t i = 0; i < 3; ++i) pl.s[i] = co.s[i];
+    pl.tau_pq[0] = co.tau_pq[0];
+    pl.tau_pq[1] = co.tau_pq[1];
+    pl.tau2 = co.tau2;
+    pl.sin_theta = sn;
+    pl.cos_theta = cs;
     return (uint8_t)(status | STATUS_ACTIVE);
 }
 
@@ -89,7 +71,9 @@ uint8_t pipeline_control(const Pipeline &pl, const Model &m, uint32_t time_us, c
                          float torque[4], float tau_bar[3])
 {
     ControlInput ci;
-    fault_sincos(p[2], &ci.sin_theta, &ci.cos_theta);
+    float sn, cs;
+    fault_sincos(p[2], &sn, &cs);
+    control_heading(ci, sn, cs);
     ci.p = p;
     ci.p_lo[0] = ci.p_lo[1] = 0.0f;
     ci.v = v;
@@ -100,8 +84,7 @@ uint8_t pipeline_control(const Pipeline &pl, const Model &m, uint32_t time_us, c
     if (m.adaptive) adapt_values(pl.adapt, lam);
     else for (uint8_t i = 0; i < 3; ++i) lam[i] = m.lam0[i];
     ControlOutput co;
-    float tau_body[2];
-    const uint8_t status = control_stages(pl.ranges, m, time_us, ci, lam, co, tau_body, torque);
-    world_tau_bar(co.tau_bar, tau_body, (status & GUARD_BOUNDARY) ? 1 : 0, ci.sin_theta, ci.cos_theta, tau_bar);
+    const uint8_t status = control_stages(pl.ranges, m, time_us, ci, lam, co, torque);
+    tau_world(co.tau_pq, co.tau2, sn, cs, tau_bar);
     return (uint8_t)(status | STATUS_ACTIVE);
 }

@@ -13,9 +13,8 @@ struct Pipeline {
     EstimatorState est;
     AdaptState adapt;
     RangesState ranges;
-    float tau_ctrl[3]; /* last step's tau_bar from the controller (world frame, before the guard) */
-    float tau_body[2]; /* last step's tau_bar[0:2] after the guard, body frame */
-    uint8_t guarded;   /* the guard acted on the last step */
+    float tau_pq[2];   /* last step's tau_bar[0:2] after the guard, as (P, Q) (controller.h) */
+    float tau2;        /* last step's tau_bar[2] */
     float sin_theta, cos_theta; /* of the last step's heading */
     float s[3];        /* last step's sliding variable */
 };
@@ -33,7 +32,7 @@ void pipeline_init(Pipeline &pl, const Model &m);
 void pipeline_reset(Pipeline &pl, const Model &m, const float pose[3]);
 /** One control step; writes four wheel torques and returns HIL_STATUS bits (ACTIVE included). */
 uint8_t pipeline_step(Pipeline &pl, const Model &m, const StepInput &in, float torque[4]);
-/** The last step's tau_bar after the guard, world frame (rotated back here if the guard acted). */
+/** The last step's tau_bar after the guard, world frame (rotated from (P, Q) here, not in the step). */
 void pipeline_tau_bar(const Pipeline &pl, float out[3]);
 /** Controller + guard + allocation for a given estimator state (no estimator, no adaptation). */
 uint8_t pipeline_control(const Pipeline &pl, const Model &m, uint32_t time_us, const float p[3],

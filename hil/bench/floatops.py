@@ -1,7 +1,8 @@
 """The AVR soft-float routines a control step calls, their cost in cycles, and where they sit in an ELF.
 
-Costs are the per-call figures of shared/notes/toolchain.md (avr-libc, measured on
-simavr); routines it gives no figure for are costed at their cycles measured in this run.
+Costs are the cycles per call measured in this run (the firmware links its own add, sub and mul,
+boards/avr/fast_float.S); beside them, the per-call figures of shared/notes/toolchain.md for
+avr-libc's routines, to show what the same calls would cost with the library's.
 """
 
 from __future__ import annotations
@@ -92,29 +93,38 @@ class OpCost:
     name: str
     calls_per_step: float
     measured_cycles_per_call: float | None
-    cost_cycles: float
-    cost_source: str              # "toolchain.md" or "measured"
+    cost_cycles: float            # measured in this build
+    cost_source: str              # "measured"
+    avr_libc_cycles: float        # toolchain.md's avr-libc figure, or the measured cost where it has none
 
     @property
     def floor_cycles(self) -> float:
         return self.calls_per_step * self.cost_cycles
 
+    @property
+    def avr_libc_floor_cycles(self) -> float:
+        return self.calls_per_step * self.avr_libc_cycles
+
 
 def op_costs(per_op_calls: dict[str, float], per_op_cycles: dict[str, float]) -> list[OpCost]:
-    """Cost rows for the operations that were called: table cost where toolchain.md has one, else measured."""
+    """Cost rows for the operations that were called: measured cost, and avr-libc's from toolchain.md."""
     rows = []
     for op in FLOAT_OPS:
         calls = per_op_calls.get(op.name, 0.0)
         if calls <= 0:
             continue
         measured = per_op_cycles.get(op.name, 0.0) / calls if per_op_cycles.get(op.name) else None
-        if op.table_cycles is not None:
-            rows.append(OpCost(op.name, calls, measured, float(op.table_cycles), "toolchain.md"))
-        else:
-            rows.append(OpCost(op.name, calls, measured, float(measured or 0.0), "measured"))
+        cost = float(measured or 0.0)
+        libc = float(op.table_cycles) if op.table_cycles is not None else cost
+        rows.append(OpCost(op.name, calls, measured, cost, "measured", libc))
     return rows
 
 
 def step_floor(costs: list[OpCost]) -> float:
     """Cycles the step's float operations need at the least: sum of calls x cost per call."""
     return sum(c.floor_cycles for c in costs)
+
+
+def avr_libc_floor(costs: list[OpCost]) -> float:
+    """The same calls at avr-libc's costs (toolchain.md): what the board's own routines save."""
+    return sum(c.avr_libc_floor_cycles for c in costs)

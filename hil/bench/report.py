@@ -44,13 +44,13 @@ def format_report(figures: list[Figure], float_ops: list[dict], meta: dict,
             lines.append(f"{'':<{width}}    [{f.key}]{how}")
             last_how = f.how
         if section == "cycles" and float_ops:
-            lines += ["", "  soft-float calls per control period (median; cost used for the floor):",
-                      f"  {'op':<12}{'calls':>7}{'measured cyc/call':>19}{'cost':>8}  source"]
+            lines += ["", "  soft-float calls per control period (median; measured cost, and avr-libc's):",
+                      f"  {'op':<12}{'calls':>7}{'measured cyc/call':>19}{'avr-libc':>10}"]
             for op in float_ops:
                 measured = op["measured_cycles_per_call"]
                 lines.append(f"  {op['op']:<12}{_fmt(op['calls_per_step']):>7}"
-                             f"{(_fmt(round(measured, 1)) if measured else '-'):>19}{_fmt(op['cost_cycles']):>8}  "
-                             f"{op['cost_source']}")
+                             f"{(_fmt(round(measured, 1)) if measured else '-'):>19}"
+                             f"{_fmt(op.get('avr_libc_cycles', op['cost_cycles'])):>10}")
     if comparisons is not None:
         worse = [c.key for c in comparisons if c.verdict == "worse"]
         lines += ["", f"baseline: {len(comparisons)} figures compared, {len(worse)} worse by more than 10 %"

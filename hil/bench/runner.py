@@ -11,7 +11,7 @@ from typing import Callable
 
 from hil.bench import measure
 from hil.bench.figures import HIGHER, INFO, LOWER, Figure
-from hil.bench.floatops import op_costs, step_floor
+from hil.bench.floatops import avr_libc_floor, op_costs, step_floor
 from hil.bench.profile import ReplayProfile, profile_recording
 from hil.link.paths import FIRMWARE_ELF
 
@@ -140,7 +140,8 @@ def run_bench(config: BenchConfig) -> BenchResult:
         notes.append(check.get("check_note", "hil check not measured"))
 
     float_ops = [dict(op=c.name, calls_per_step=c.calls_per_step, measured_cycles_per_call=c.measured_cycles_per_call,
-                      cost_cycles=c.cost_cycles, cost_source=c.cost_source, floor_cycles=c.floor_cycles)
+                      cost_cycles=c.cost_cycles, cost_source=c.cost_source, floor_cycles=c.floor_cycles,
+                      avr_libc_cycles=c.avr_libc_cycles)
                  for c in op_costs(prof.median_calls(), prof.median_op_cycles())]
     meta = dict(quick=cfg.quick, repeat=cfg.repeat, load_avg_1min=_load_avg(), session_s=cfg.session_s, reference_s=ref["reference_sim_s"],
                 profile_periods=prof.periods, elf=str(cfg.elf), baud=cfg.baud, git_revision=git_revision(),
@@ -174,9 +175,11 @@ def _cycle_figures(fig, prof: ReplayProfile, recorded: dict, notes: list[str]) -
                   "top-level calls only), median per control period")
     fig("float_calls_per_step", "soft-float calls per period", measure.median(prof.total_calls()), "calls",
         counts_how, None, LOWER, "cycles")
-    fig("step_cycles_floor", "floor: float calls x AVR cost", floor, "cycles",
-        "sum over operations of median calls x toolchain.md cost (add 129, mul 140, div 484, sqrt 487, "
-        "sin/cos 1800, atan2 2900; routines it does not list at their measured cycles per call)", None, LOWER, "cycles")
+    fig("step_cycles_floor", "floor: float calls x cost per call", floor, "cycles",
+        "sum over operations of median calls x their measured cycles per call in this build", None, LOWER, "cycles")
+    fig("float_cycles_avr_libc", "the same calls at avr-libc's cost", avr_libc_floor(costs), "cycles",
+        "median calls x toolchain.md's avr-libc cost (add/sub 129, mul 140, div 484, sqrt 487, sin/cos 1800, "
+        "atan2 2900; others as measured): what boards/avr/fast_float.S saves", None, LOWER, "cycles")
     fig("step_floor_ratio", "step median / floor", step_med / floor if floor and step_med else None, "x",
         "1 = nothing but float arithmetic; the rest is loads, stores, branches, calls", None, LOWER, "cycles")
     measured_float = sum(prof.median_op_cycles().values())

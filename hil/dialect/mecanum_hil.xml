@@ -59,7 +59,7 @@
       <field type="int32_t[4]" name="enc">Cumulative wheel encoder ticks, wheel order FL, FR, RL, RR.</field>
       <field type="int16_t[3]" name="acc">IMU body-frame specific force, 4096 LSB per g (+-8 g).</field>
       <field type="int16_t" name="gyro_z">IMU yaw rate, 262.144 LSB per deg/s (+-125 deg/s).</field>
-      <field type="int16_t" name="heading">IMU heading, 1e-4 rad per LSB, wrapped to (-pi, pi].</field>
+      <field type="int16_t" name="heading">IMU heading as a binary angle: 65536 LSB per turn (2 pi / 65536 rad per LSB), so it wraps as the int16 does (+pi reads -32768).</field>
     </message>
     <message id="181" name="HIL_RANGES">
       <description>Rig to firmware, at the ultrasonic ping rate: the six rangers.</description>

@@ -101,8 +101,9 @@ def update(state: EstimatorState, frame: Mapping, params: ControllerParams) -> E
     w0, w1, w2, w3 = d0 * k, d1 * k, d2 * k, d3 * k
     vb0 = r * (w0 + w1 + w2 + w3) / 4.0
     vb1 = r * (-w0 + w1 + w2 - w3) / 4.0
-    th_mid = th_prev + 0.5 * (th - th_prev)
-    cs, sn = math.cos(th_mid), math.sin(th_mid)
+    # the chord: the mean of the rotations at the last and this heading (R(theta_mid) cos(dtheta/2))
+    cs = 0.5 * (math.cos(th_prev) + math.cos(th))
+    sn = 0.5 * (math.sin(th_prev) + math.sin(th))
     v0, v1 = cs * vb0 - sn * vb1, sn * vb0 + cs * vb1
     return EstimatorState((x + v0 * dt, y + v1 * dt, th), (v0, v1, omega_gyro), enc, False, t_us, dt, False,
                           no_adapt)

@@ -86,8 +86,7 @@ void mh_state(float est_pos[3], float est_vel[3], float lambda_hat[3], float tau
 {
     Core &c = core();
     const EstimatorState &e = c.pipeline.est;
-    est_pos[0] = comp_value(e.x);
-    est_pos[1] = comp_value(e.y);
+    estimator_position(e, est_pos);
     est_pos[2] = e.theta;
     float lam[3];
     adapt_values(c.pipeline.adapt, lam);
