@@ -1,7 +1,7 @@
 # Firmware build: generated headers, the AVR ELF/HEX, the host binary and the host core library.
 #   make -C firmware BUILD=/abs/build PYTHON=/abs/.venv/bin/python [avr host sizes budget sketch]
 # Variables: BAUD (250000, 500000, 1000000), AVR_OPT (-O2 or -Os), VARIANT (fault preset),
-# EXTRA_DEFS (raw -D flags). A variant is built into its own BUILD dir, e.g.
+# EXTRA_DEFS (raw -D flags), V=1 (print every command). A variant is built into its own BUILD dir, e.g.
 #   make -C firmware BUILD=/tmp/slow VARIANT=slow_step avr
 
 FW_DIR   := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
@@ -12,6 +12,15 @@ BAUD     ?= 500000
 AVR_OPT  ?= -O2
 VARIANT  ?=
 EXTRA_DEFS ?=
+# V=1 prints every command; by default one short line per file
+V ?= 0
+ifeq ($(V),1)
+Q :=
+say = @true
+else
+Q := @
+say = @printf '  %-9s %s\n' $(1) $(patsubst $(ROOT)/%,%,$(2))
+endif
 
 DIALECT  := $(ROOT)/hil/dialect/mecanum_hil.xml
 PARAMS   := $(FW_DIR)/params.toml
@@ -82,17 +91,20 @@ gen: $(MAV_STAMP) $(PARAMS_H) $(SIN_H)
 STAGED_XML := $(BUILD)/gen/xml/mecanum_hil.xml
 $(MAV_STAMP): $(DIALECT)
 	@mkdir -p $(GEN)
-	cd $(ROOT) && $(PYTHON) -m hil.dialect --stage $(BUILD)/gen/xml >/dev/null
-	$(PYTHON) -m pymavlink.tools.mavgen --lang=C --wire-protocol=2.0 --output=$(GEN) $(STAGED_XML) >/dev/null
+	$(call say,GEN,$(GEN)/mecanum_hil)
+	$(Q)cd $(ROOT) && $(PYTHON) -m hil.dialect --stage $(BUILD)/gen/xml >/dev/null
+	$(Q)$(PYTHON) -m pymavlink.tools.mavgen --lang=C --wire-protocol=2.0 --output=$(GEN) $(STAGED_XML) >/dev/null
 	@touch $@
 
 $(PARAMS_H): $(PARAMS) $(DIALECT) $(GEN_TOOL)
 	@mkdir -p $(GEN)
-	$(PYTHON) $(GEN_TOOL) params --toml $(PARAMS) --dialect $(DIALECT) --out $@
+	$(call say,GEN,$@)
+	$(Q)$(PYTHON) $(GEN_TOOL) params --toml $(PARAMS) --dialect $(DIALECT) --out $@
 
 $(SIN_H): $(PARAMS) $(GEN_TOOL)
 	@mkdir -p $(GEN)
-	$(PYTHON) $(GEN_TOOL) sin-table --toml $(PARAMS) --out $@
+	$(call say,GEN,$@)
+	$(Q)$(PYTHON) $(GEN_TOOL) sin-table --toml $(PARAMS) --out $@
 
 # build id: CRC-32 of every firmware source and header plus the flags of this build
 FW_SOURCES := $(sort $(CORE_SRC) $(CORE_HDR) $(wildcard $(FW_DIR)/boards/*/*.cpp $(FW_DIR)/boards/*/*.h $(FW_DIR)/boards/*/*.S) $(PARAMS) $(DIALECT))
@@ -109,17 +121,20 @@ avr: $(AVR_ELF) $(AVR_HEX)
 
 $(AVR_DIR)/obj/%.o: $(FW_DIR)/%.cpp $(MAV_STAMP) $(PARAMS_H) $(SIN_H) $(AVR_DIR)/build_id.h
 	@mkdir -p $(dir $@)
-	$(AVR_CXX) $(AVR_FLAGS) $(INCLUDES) -I$(AVR_DIR) -MMD -MP -c $< -o $@
+	$(call say,CXX-avr,$<)
+	$(Q)$(AVR_CXX) $(AVR_FLAGS) $(INCLUDES) -I$(AVR_DIR) -MMD -MP -c $< -o $@
 
 $(AVR_ELF): $(AVR_OBJ)
-	$(AVR_CXX) $(AVR_FLAGS) $^ $(AVR_LDFLAGS) -o $@
+	$(call say,LINK,$@)
+	$(Q)$(AVR_CXX) $(AVR_FLAGS) $^ $(AVR_LDFLAGS) -o $@
 	@t=$$(avr-objdump -h $@ | awk '$$2==".text"{print $$3}'); l=$$(avr-objdump -h $@ | awk '$$2==".data"{print $$5}'); \
 	  if [ $$((0x$$t)) -ne $$((0x$$l)) ]; then echo "error: .data LMA 0x$$l != .text size 0x$$t (simavr would load .data wrong)"; exit 1; fi
 	@c=$$(avr-nm $@ | awk '$$3=="__ctors_start"{print $$1}'); if [ $$((0x$$c)) -ge $$((0x10000)) ]; then \
 	  echo "error: .progmem ends at 0x$$c, above 64 KB (lpm reads of the near tables would fail): move big tables to MH_ROM_FAR"; exit 1; fi
 
 $(AVR_HEX): $(AVR_ELF)
-	avr-objcopy -O ihex -R .eeprom $< $@
+	$(call say,HEX,$@)
+	$(Q)avr-objcopy -O ihex -R .eeprom $< $@
 
 sizes: $(AVR_ELF)
 	@avr-size -A $(AVR_ELF) | awk '$$1==".text"{t=$$2} $$1==".data"{d=$$2} $$1==".bss"{b=$$2} $$1==".noinit"{n=$$2} \
@@ -134,23 +149,33 @@ host: $(HOST_BIN) $(HOST_LIB)
 
 $(HOST_DIR)/obj/%.o: $(FW_DIR)/%.cpp $(MAV_STAMP) $(PARAMS_H) $(SIN_H) $(HOST_DIR)/build_id.h
 	@mkdir -p $(dir $@)
-	$(HOST_CXX) $(HOST_FLAGS) $(INCLUDES) -I$(HOST_DIR) -MMD -MP -c $< -o $@
+	$(call say,CXX-host,$<)
+	$(Q)$(HOST_CXX) $(HOST_FLAGS) $(INCLUDES) -I$(HOST_DIR) -MMD -MP -c $< -o $@
 
 $(HOST_BIN): $(HOST_BIN_OBJ)
-	$(HOST_CXX) $(HOST_FLAGS) $^ -lm -o $@
+	$(call say,LINK,$@)
+	$(Q)$(HOST_CXX) $(HOST_FLAGS) $^ -lm -o $@
 
 $(HOST_LIB): $(HOST_LIB_OBJ)
-	$(HOST_CXX) -shared $(HOST_FLAGS) $^ -lm -o $@
+	$(call say,LINK,$@)
+	$(Q)$(HOST_CXX) -shared $(HOST_FLAGS) $^ -lm -o $@
 
 # ---- Arduino sketch (for arduino-cli / IDE): a self-contained copy under $(BUILD)/sketch ----
 SKETCH := $(BUILD)/sketch/mecanum_hil
 sketch: $(MAV_STAMP) $(PARAMS_H) $(SIN_H) $(AVR_DIR)/build_id.h
 	@rm -rf $(SKETCH) && mkdir -p $(SKETCH)/src
-	cp $(FW_DIR)/mecanum_hil/mecanum_hil.ino $(SKETCH)/
-	cp $(FW_DIR)/core/*.h $(FW_DIR)/core/*.cpp $(FW_DIR)/boards/avr/board_avr.cpp $(AVR_ASM) $(SKETCH)/src/
-	cp -r $(GEN)/. $(SKETCH)/src/
-	cp $(AVR_DIR)/build_id.h $(AVR_DIR)/signing_key.h $(SKETCH)/src/
+	$(Q)cp $(FW_DIR)/mecanum_hil/mecanum_hil.ino $(SKETCH)/
+	$(Q)cp $(FW_DIR)/core/*.h $(FW_DIR)/core/*.cpp $(FW_DIR)/boards/avr/board_avr.cpp $(AVR_ASM) $(SKETCH)/src/
+	$(Q)cp -r $(GEN)/. $(SKETCH)/src/
+	$(Q)cp $(AVR_DIR)/build_id.h $(AVR_DIR)/signing_key.h $(SKETCH)/src/
 	@echo "sketch ready: arduino-cli compile --fqbn arduino:avr:mega $(SKETCH)"
+
+# the same sketch built like arduino-cli would, against Debian's Arduino AVR core (arduino-core-avr)
+SKETCH_ELF := $(BUILD)/sketch/mecanum_hil.elf
+.PHONY: sketch-elf
+sketch-elf: sketch
+	$(call say,SKETCH,$(SKETCH_ELF))
+	$(Q)$(ROOT)/tools/arduino_build.sh $(SKETCH) $(SKETCH_ELF)
 
 clean:
 	rm -rf $(AVR_DIR) $(HOST_DIR) $(GEN) $(BUILD)/sketch
@@ -165,12 +190,14 @@ BENCH_OBJ := $(patsubst $(FW_DIR)/%.cpp,$(AVR_DIR)/obj/%.o,$(filter-out $(FW_DIR
 .PHONY: bench-avr
 bench-avr: $(BENCH_ELF)
 $(BENCH_ELF): $(BENCH_OBJ)
-	$(AVR_CXX) $(AVR_FLAGS) $^ $(AVR_LDFLAGS) -o $@
+	$(call say,LINK,$@)
+	$(Q)$(AVR_CXX) $(AVR_FLAGS) $^ $(AVR_LDFLAGS) -o $@
 
 # ---- AVR assembler sources (boards/avr/fast_float.S, tests/float_ref.S) ----
 $(AVR_DIR)/obj/%.o: $(FW_DIR)/%.S
 	@mkdir -p $(dir $@)
-	avr-gcc -mmcu=atmega2560 -MMD -MP -c -x assembler-with-cpp $< -o $@
+	$(call say,AS-avr,$<)
+	$(Q)avr-gcc -mmcu=atmega2560 -MMD -MP -c -x assembler-with-cpp $< -o $@
 
 # ---- fast float check (firmware/tests/float_check.cpp; run with firmware/tests/float_check.py) ----
 FLOAT_CHECK_ELF := $(AVR_DIR)/float_check.elf
@@ -179,7 +206,8 @@ FLOAT_CHECK_OBJ := $(AVR_DIR)/obj/tests/float_check.o $(AVR_DIR)/obj/tests/float
 .PHONY: float-check
 float-check: $(FLOAT_CHECK_ELF)
 $(FLOAT_CHECK_ELF): $(FLOAT_CHECK_OBJ)
-	$(AVR_CXX) $(AVR_FLAGS) $^ $(AVR_LDFLAGS) -o $@
+	$(call say,LINK,$@)
+	$(Q)$(AVR_CXX) $(AVR_FLAGS) $^ $(AVR_LDFLAGS) -o $@
 -include $(FLOAT_CHECK_OBJ:.o=.d)
 
 # ---- libFuzzer target (firmware/fuzz/): real link.cpp + app.cpp + core on the fuzz board ----
@@ -200,9 +228,11 @@ $(FUZZ_DIR)/build_id.h: $(FW_SOURCES) $(GEN_TOOL) FORCE
 	@$(PYTHON) $(GEN_TOOL) build-id --out $@ --flags "$(FUZZ_FLAGS)" $(FW_SOURCES)
 $(FUZZ_DIR)/obj/%.o: $(FW_DIR)/%.cpp $(MAV_STAMP) $(PARAMS_H) $(SIN_H) $(FUZZ_DIR)/build_id.h
 	@mkdir -p $(dir $@)
-	$(FUZZ_CXX) $(FUZZ_FLAGS) $(FUZZ_SAN) $(INCLUDES) -MMD -MP -c $< -o $@
+	$(call say,CXX-fuzz,$<)
+	$(Q)$(FUZZ_CXX) $(FUZZ_FLAGS) $(FUZZ_SAN) $(INCLUDES) -MMD -MP -c $< -o $@
 $(FUZZ_BIN): $(FUZZ_OBJ)
-	$(FUZZ_CXX) $(FUZZ_FLAGS) $(FUZZ_SAN) $^ -lm -o $@
+	$(call say,LINK,$@)
+	$(Q)$(FUZZ_CXX) $(FUZZ_FLAGS) $(FUZZ_SAN) $^ -lm -o $@
 -include $(FUZZ_OBJ:.o=.d)
 
 # ---- signing key header per build dir (always generated: "no key" is a header too) ----

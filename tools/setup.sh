@@ -6,7 +6,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 APT_PACKAGES=(gcc-avr avr-libc binutils-avr simavr libsimavr-dev libelf-dev
-              avrdude pkg-config make g++ socat ser2net clang libclang-rt-14-dev)
+              avrdude pkg-config make g++ socat ser2net clang libclang-rt-14-dev
+              arduino-core-avr)  # the Arduino AVR core: the sketch is built against it too
 VENV=.venv
 STAMP=$VENV/.installed
 
