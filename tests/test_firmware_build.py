@@ -93,3 +93,38 @@ def test_unknown_variant_is_refused(tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode != 0
     assert "unknown VARIANT 'bogus'" in proc.stderr
+
+
+def _symbols(elf):
+    out = subprocess.run(["avr-nm", str(elf)], check=True, capture_output=True, text=True).stdout
+    return {parts[2]: (int(parts[0], 16), parts[1]) for parts in (line.split() for line in out.splitlines())
+            if len(parts) == 3}
+
+
+def test_near_tables_below_64k_and_the_sine_table_far(built):
+    """lpm reads (parameter table, fast_float's shift table) need .progmem in the first 64 KB; the 64 KB heading
+    sine table is placed with the code instead (read with elpm)."""
+    syms = _symbols(built)
+    assert syms["__ctors_start"][0] < 0x10000, "the .progmem tables end above 64 KB"
+    sine = [addr for name, (addr, _) in syms.items() if "MH_SIN_" in name]
+    assert len(sine) == 4 and max(sine) + 4 * 4096 <= syms["_etext"][0]
+    assert min(sine) > syms["__ctors_start"][0]
+
+
+def test_the_board_links_its_own_float_add_and_mul(built):
+    """__addsf3 / __mulsf3 come from boards/avr/fast_float.S, not avr-libc's wrappers (whose code would sit in
+    front of __addsf3x): the fast routines are longer than avr-libc's 8-byte wrappers."""
+    out = subprocess.run(["avr-nm", "-S", str(built)], check=True, capture_output=True, text=True).stdout
+    sizes = {p[3]: int(p[1], 16) for p in (line.split() for line in out.splitlines()) if len(p) == 4}
+    assert sizes.get("__addsf3", 0) > 64 and sizes.get("__mulsf3", 0) > 64, sizes
+
+
+def test_sine_table_generator_rejects_an_encoding_it_cannot_tabulate(tmp_path):
+    toml = tmp_path / "params.toml"
+    text = (ROOT / "firmware" / "params.toml").read_text()
+    assert "HEADING_LSB_PER_TURN = 65536" in text
+    toml.write_text(text.replace("HEADING_LSB_PER_TURN = 65536", "HEADING_LSB_PER_TURN = 10000"))
+    proc = subprocess.run([str(ROOT / ".venv" / "bin" / "python"), str(ROOT / "tools" / "gen_params.py"), "sin-table",
+                           "--toml", str(toml), "--out", str(tmp_path / "s.h")], capture_output=True, text=True)
+    assert proc.returncode == 1
+    assert "HEADING_LSB_PER_TURN = 10000" in proc.stderr and not (tmp_path / "s.h").exists()

@@ -36,6 +36,18 @@ def test_estimator_strafe_and_heading_unwrap():
     assert st.vel[1] < 0 and abs(st.vel[0]) < abs(st.vel[1])
 
 
+def test_estimator_rotates_by_the_chord():
+    """World velocity = the mean of the rotations at the interval's two headings times the body velocity."""
+    h = 4096                                                                 # 22.5 deg
+    a = h * 2 * math.pi / 65536
+    st = estimator.update(estimator.reset((0, 0, 0)), frame(), CP)
+    st = estimator.update(st, frame(enc=(10, 10, 10, 10), heading=h), CP)   # forward, turning to a
+    vb = estimator.as_float32(CP.R_WHEEL) * 10 * 2 * math.pi / estimator.as_float32(CP.ENC_CPR) / 0.01
+    assert st.vel[0] == pytest.approx(vb * 0.5 * (1 + math.cos(a)), rel=1e-9)
+    assert st.vel[1] == pytest.approx(vb * 0.5 * math.sin(a), rel=1e-9)
+    assert st.pos[0] == pytest.approx(st.vel[0] * 0.01, rel=1e-9)
+
+
 def test_controller_zero_error_is_feedforward():
     lam = CP.lam0
     out = controller.tau_bar((0, 0, 0), (0.5, 0, 0), (0, 0, 0), (0.5, 0, 0), (0.2, 0, 0), lam, CP)
