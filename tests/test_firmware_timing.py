@@ -142,3 +142,29 @@ def test_heading_quadrant_edges_track_reference(heading):
         worst = max(worst, max(abs(a - b) for a, b in zip(torque, out.torque)))
     assert worst <= 1e-5 * params.TAU_MAX, f"heading {heading}: torque differs by {worst:.3g} N.m"
     assert math.isfinite(worst)
+
+
+@pytest.mark.parametrize("theta0", [25.0, -1.0e3, 1.0e6, -3.0e38])
+def test_reset_pose_with_many_turns_keeps_theta_finite(theta0):
+    """theta is an int32 count of heading LSBs: a reset pose of many turns (or an absurd one) must neither
+    overflow it nor lose the heading: theta stays finite and equal to the sample modulo 2 pi."""
+    build_firmware()
+    core = load_core()
+    core.mh_init()
+    core.mh_reset(F3(0.0, 0.0, theta0))
+    heading = 5000
+    for k in range(3):
+        f = _frame(k, heading=heading)
+        torque, status = F4(), ctypes.c_uint8()
+        core.mh_step(f["time_us"], F3(*f["ref_pos"]), F3(*f["ref_vel"]), F3(*f["ref_acc"]), I4(*f["enc"]),
+                     S3(*f["acc"]), f["gyro_z"], f["heading"], torque, ctypes.byref(status))
+        assert all(math.isfinite(t) for t in torque)
+    pos, vel, lam, tb, s = F3(), F3(), F3(), F3(), F3()
+    core.mh_state(pos, vel, lam, tb, s)
+    a = heading * 2 * math.pi / 65536
+    assert math.isfinite(pos[2])
+    assert abs(math.remainder(pos[2] - a, 2 * math.pi)) < 1e-6 * max(1.0, abs(pos[2]))
+    if abs(theta0) < 1e5:                      # within the count's range: the turns of the reset pose are kept
+        assert abs(pos[2] - theta0) <= math.pi + 1e-3
+    else:                                      # beyond it: held at 16,383 turns, on the pose's side
+        assert 16382 * 2 * math.pi < abs(pos[2]) < 16384 * 2 * math.pi and pos[2] * theta0 > 0

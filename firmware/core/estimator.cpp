@@ -16,6 +16,7 @@ static inline float heading_angle(int32_t count)
     return n * HEADING_RAD + n * HEADING_RAD_LO;
 }
 static const float GYRO_SCALE = (3.14159265358979f / 180.0f) / MH_GYRO_LSB_PER_DPS;
+static const float MAX_RESET_TURNS = 16383.0f; /* whole turns a reset pose may carry into the count */
 static const uint8_t POS_FOLD_EVERY = 16; /* steps between two folds of one coordinate */
 
 static inline void pos_set(PosSum &p, float v)
@@ -112,7 +113,11 @@ void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_
         /* theta = theta + wrap_pi(heading - theta) (PIPELINE.md 1.1) from the reset pose, as a whole
          * count: the heading sample plus the turns that bring it nearest theta. Then only the
          * encoder baseline; at rest */
-        const float turns = (st.theta - (float)in.heading * HEADING_RAD) * MH_INV_TWO_PI;
+        float turns = (st.theta - (float)in.heading * HEADING_RAD) * MH_INV_TWO_PI;
+        /* the count must fit an int32 for any reset pose: beyond 16,383 turns (1e5 rad, where
+         * float32 theta has lost its resolution anyway) theta is held at that many turns */
+        if (!(turns <= MAX_RESET_TURNS)) turns = turns > 0.0f ? MAX_RESET_TURNS : -MAX_RESET_TURNS;
+        else if (turns < -MAX_RESET_TURNS) turns = -MAX_RESET_TURNS;
         st.heading_count = (int32_t)in.heading + lrintf(turns) * (int32_t)MH_HEADING_LSB_PER_TURN;
         st.theta = heading_angle(st.heading_count);
         st.heading_prev = in.heading;
