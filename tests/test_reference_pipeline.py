@@ -116,3 +116,14 @@ def test_pipeline_status_bits_and_failsafe():
     assert p.lambda_hat == lam_before                       # and that step does not feed the adaptation
     st, rebase = failsafe.on_frame(failsafe.FailsafeState(3, True, 1))
     assert rebase and not st.in_loss
+
+
+def test_nominal_interval_is_the_period_in_whole_microseconds():
+    """First frame and zero differences use period_us / 1e6: 1/CTRL_RATE itself when that is whole."""
+    st = estimator.reset((0, 0, 0))
+    assert estimator.frame_interval(st, 0, CP) == (1.0 / CP.CTRL_RATE, False)
+    p90 = CP.replace(CTRL_RATE=90.0)
+    assert estimator.frame_interval(st, 0, p90) == (11111 / 1e6, False)
+    on = estimator.update(st, frame(t=5_000_000), p90)
+    assert estimator.frame_interval(on, 5_000_000 + 11111, p90) == (11111 / 1e6, False)   # on schedule
+    assert estimator.frame_interval(on, 5_000_000, p90) == (11111 / 1e6, False)           # same stamp

@@ -97,7 +97,7 @@ static inline void frame_interval(EstimatorState &st, uint32_t time_us, const Mo
     st.rebased = st.resync;
     st.resync = 0;
     if (st.first || diff == 0) return;
-    if (diff != m.period_us || !m.period_exact) {
+    if (diff != m.period_us) { /* off schedule: the real interval (a division below) */
         st.dt = (float)diff * 1.0e-6f;
         st.dt_nominal = 0;
     }

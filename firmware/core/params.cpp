@@ -80,7 +80,11 @@ void model_from_params(const Params &p, Model &m)
 {
     const float *v = p.value;
     const float rate = v[P_CTRL_RATE];
-    m.dt = 1.0f / rate;
+    m.period_us = (uint32_t)(1.0e6f / rate);
+    m.period_exact = ((float)m.period_us * rate == 1.0e6f) ? 1 : 0;
+    /* the nominal interval is the period in whole board microseconds (PIPELINE.md 1.3): 1/CTRL_RATE
+     * when that is exact; else the very value a frame on schedule measures, diff * 1e-6 */
+    m.dt = m.period_exact ? 1.0f / rate : (float)m.period_us * 1.0e-6f;
     m.r = v[P_R_WHEEL];
     const float d = v[P_D_CENTER];
     const float sin_arm = sinf(0.785398163397448f - v[P_PHI]);
@@ -110,7 +114,8 @@ void model_from_params(const Params &p, Model &m)
     model_dist_per_tick(v[P_R_WHEEL], v[P_ENC_CPR], &dpt, &dpt_lo);
     m.dist_half_per_tick = 0.5f * dpt;
     m.dist_half_per_tick_lo = 0.5f * dpt_lo;
-    m.vel_half_per_tick = m.dist_half_per_tick * rate; /* one rounding from near-exact: no scale bias */
+    /* one rounding from near-exact (no scale bias); otherwise what the divide path computes */
+    m.vel_half_per_tick = m.period_exact ? m.dist_half_per_tick * rate : m.dist_half_per_tick / m.dt;
     m.r_quarter = 0.25f * m.r;
     m.r_over_4l = m.r / (4.0f * m.lever);
     m.fric_r = m.r * m.fric;
@@ -126,8 +131,6 @@ void model_from_params(const Params &p, Model &m)
     m.range_timeout_us = (uint32_t)(v[P_RANGE_TIMEOUT] * 1.0e6f);
     m.telem_div = (uint16_t)v[P_TELEM_DIV];
     m.link_loss_n = (uint16_t)v[P_LINK_LOSS_N];
-    m.period_us = (uint32_t)(1.0e6f / rate);
     m.loss_span_us = (uint32_t)m.link_loss_n * m.period_us;
-    m.period_exact = ((float)m.period_us * rate == 1.0e6f) ? 1 : 0;
     m.adaptive = v[P_CTRL_MODE] >= 0.5f ? 1 : 0;
 }

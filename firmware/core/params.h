@@ -12,7 +12,7 @@ struct Params {
 
 /** Constants derived from Params (so the step does no divisions or trig for them). */
 struct Model {
-    float dt;          /* 1 / CTRL_RATE */
+    float dt;          /* nominal interval: period_us * 1e-6 (= 1 / CTRL_RATE when period_exact) */
     float r;           /* wheel radius */
     float lever;       /* L = 2 d sin(pi/4 - phi) */
     float inv_4l2;     /* 1 / (4 L^2) */

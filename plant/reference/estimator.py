@@ -41,9 +41,10 @@ def rebaseline(state: EstimatorState) -> EstimatorState:
 
 
 def frame_interval(state: EstimatorState, time_us: int, params: ControllerParams) -> tuple[float, bool]:
-    """(dt, long_gap) of a frame: the real interval (uint32 time_us difference) / 1e6, or 1/CTRL_RATE
-    when the difference is 0 or on a first frame; long_gap when above LINK_LOSS_N periods."""
-    nominal = 1.0 / params.CTRL_RATE
+    """(dt, long_gap) of a frame: the real interval (uint32 time_us difference) / 1e6, or the nominal
+    period_us / 1e6 (= 1/CTRL_RATE when that is whole microseconds) when the difference is 0 or on a
+    first frame; long_gap when above LINK_LOSS_N periods."""
+    nominal = period_us(params) / 1e6
     if state.first:
         return nominal, False
     diff = (int(time_us) - int(state.prev_time_us)) & 0xFFFFFFFF
