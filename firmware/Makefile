@@ -61,10 +61,11 @@ AVR_DIR  := $(BUILD)/avr
 AVR_ELF  := $(AVR_DIR)/mecanum_hil.elf
 AVR_HEX  := $(AVR_DIR)/mecanum_hil.hex
 AVR_SRC  := $(CORE_SRC) $(FW_DIR)/boards/avr/board_avr.cpp $(FW_DIR)/boards/avr/main_avr.cpp
-AVR_FLAGS := -mmcu=atmega2560 -DF_CPU=16000000UL -DBAUD=$(BAUD)UL $(AVR_OPT) $(COMMON_FLAGS) \
+# -g: debug info only (flash and code are the same), for hil bench --hot's source lines
+AVR_FLAGS := -mmcu=atmega2560 -DF_CPU=16000000UL -DBAUD=$(BAUD)UL $(AVR_OPT) -g $(COMMON_FLAGS) \
              -fno-exceptions -fno-rtti -fno-threadsafe-statics -ffunction-sections -fdata-sections \
              -flto -Wno-unused-parameter
-AVR_LDFLAGS := -mmcu=atmega2560 $(AVR_OPT) -flto -Wl,--gc-sections -lm
+AVR_LDFLAGS := -mmcu=atmega2560 $(AVR_OPT) -g -flto -Wl,--gc-sections -lm
 # the board's float add/sub/mul (boards/avr/fast_float.S, bit-identical to avr-libc's, faster)
 AVR_ASM  := $(FW_DIR)/boards/avr/fast_float.S
 AVR_OBJ  := $(patsubst $(FW_DIR)/%.cpp,$(AVR_DIR)/obj/%.o,$(AVR_SRC)) \
@@ -197,7 +198,7 @@ $(BENCH_ELF): $(BENCH_OBJ)
 $(AVR_DIR)/obj/%.o: $(FW_DIR)/%.S
 	@mkdir -p $(dir $@)
 	$(call say,AS-avr,$<)
-	$(Q)avr-gcc -mmcu=atmega2560 -MMD -MP -c -x assembler-with-cpp $< -o $@
+	$(Q)avr-gcc -mmcu=atmega2560 -g -MMD -MP -c -x assembler-with-cpp $< -o $@
 
 # ---- fast float check (firmware/tests/float_check.cpp; run with firmware/tests/float_check.py) ----
 FLOAT_CHECK_ELF := $(AVR_DIR)/float_check.elf

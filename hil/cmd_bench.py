@@ -22,6 +22,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--repeat", type=int, default=1, metavar="N",
                    help="run each wall-timed part N times and keep the best (default 1; 3 on a busy machine)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--hot", type=int, default=0, metavar="N",
+                   help="also show where the firmware's awake cycles go: the N functions and source lines that "
+                        "take most (per-address cycle counts from the bridge, mapped with avr-addr2line)")
 
 
 def run(args) -> int:
@@ -29,12 +32,14 @@ def run(args) -> int:
 
     if args.session_seconds is not None and not args.session_seconds > 0:
         raise BenchError(f"--session-seconds {args.session_seconds} must be positive", "give simulated seconds, e.g. 25")
+    if args.hot < 0:
+        raise BenchError(f"--hot {args.hot} must be 0 or more", "give how many rows to show, e.g. --hot 20")
     if args.repeat < 1:
         raise BenchError(f"--repeat {args.repeat} must be at least 1", "give how many runs to keep the best of, e.g. 3")
     baseline = load_baseline(args.baseline) if args.baseline else None
     progress = None if args.quiet else (lambda text: print(f"hil bench: {text} ...", file=sys.stderr, flush=True))
     result = run_bench(BenchConfig(quick=args.quick, session_s=args.session_seconds, elf=args.firmware,
-                                   baud=args.baud, repeat=args.repeat, progress=progress))
+                                   baud=args.baud, repeat=args.repeat, hot=args.hot, progress=progress))
     comparisons = compare(result.figures, baseline) if baseline is not None else None
     if args.json:
         out = result.to_json()
@@ -46,4 +51,9 @@ def run(args) -> int:
         sys.stdout.write("\n")
     else:
         print(format_report(result.figures, result.float_ops, result.meta, comparisons, result.notes))
+        if result.hot is not None:
+            from .bench.hotspots import format_hotspots
+
+            print("\nWhere the awake cycles go (hil bench --hot)\n-------------------------------------------")
+            print(format_hotspots(result.hot))
     return 0

@@ -45,10 +45,10 @@ def bench_json(capsys, *extra) -> dict:
 
 @pytest.fixture(scope="module")
 def quick(avr_elf, bridge_binary):
-    """One ``hil bench --quick --json`` run shared by the module's tests."""
+    """One ``hil bench --quick --json --hot 12`` run shared by the module's tests."""
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        code = main(["bench", "--quick", "--json", "--quiet"])
+        code = main(["bench", "--quick", "--json", "--quiet", "--hot", "12"])
     assert code == 0
     return json.loads(out.getvalue())
 
@@ -203,3 +203,22 @@ def test_bad_count_calls_is_a_one_line_error(avr_elf, arg):
     assert done.returncode == 2 and done.stdout == b""
     lines = done.stderr.decode().strip().splitlines()
     assert len(lines) == 1 and "--count-calls" in lines[0], lines
+
+
+def test_hot_profile_accounts_for_the_awake_cycles(quick):
+    """--hot: the bridge's per-address cycles add up to what its sleep counter says the CPU was awake, and
+    map to the routines and source lines that must be there."""
+    hot = quick["hotspots"]
+    per_period = hot["awake_cycles"] / hot["periods"]
+    assert 0.8 * quick["busy_cycles_per_step"] < per_period < 1.3 * quick["busy_cycles_per_step"]
+    names = {f["function"] for f in hot["functions"]}
+    assert {"__addsf3", "__mulsf3", "__vector_25"} <= names      # float routines, the UART RX interrupt
+    assert len(hot["functions"]) == 12 and len(hot["lines"]) == 12
+    shares = [f["share"] for f in hot["functions"]]
+    assert all(0 < s <= 1 for s in shares) and sum(shares) <= 1 + 1e-9 and shares == sorted(shares, reverse=True)
+    assert any(line["where"].split(":")[0].startswith(("core/", "boards/avr/")) for line in hot["lines"])
+
+
+def test_hot_rejects_a_negative_count(capsys):
+    assert main(["bench", "--quick", "--quiet", "--hot", "-1"]) == 2
+    assert "--hot -1 must be 0 or more" in capsys.readouterr().err

@@ -73,8 +73,10 @@ def _recorded_inputs(path: Path, max_periods: int | None):
     return tx, int(meta.get("baud", 500000)), recorded_steps
 
 
-def profile_recording(path: Path, elf: Path, max_periods: int | None = None) -> ReplayProfile:
-    """Replay ``path`` (a --target sim recording) into ``elf`` with every soft-float routine counted."""
+def profile_recording(path: Path, elf: Path, max_periods: int | None = None,
+                      pc_profile: Path | None = None) -> ReplayProfile:
+    """Replay ``path`` (a --target sim recording) into ``elf`` with every soft-float routine counted;
+    with ``pc_profile`` the bridge also writes the awake cycles per program address there (--profile)."""
     symbols = elf_symbols(elf)
     counted = counted_addresses(symbols)
     if not counted:
@@ -83,7 +85,8 @@ def profile_recording(path: Path, elf: Path, max_periods: int | None = None) -> 
     tx, baud, recorded_steps = _recorded_inputs(path, max_periods)
     out = ReplayProfile(counted=counted)
     op_of = {c.addr: c.op.name for c in counted}
-    bridge = CountingBridge(BridgeConfig(elf=Path(elf), baud=baud), [c.addr for c in counted])
+    extra = ("--profile", str(pc_profile)) if pc_profile is not None else ()
+    bridge = CountingBridge(BridgeConfig(elf=Path(elf), baud=baud, extra_args=extra), [c.addr for c in counted])
     try:
         freq = bridge.hello.freq
         lo = (heap_start & 0xFFFF) if heap_start is not None else None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import platform
 import tempfile
 import time
@@ -12,6 +13,7 @@ from typing import Callable
 from hil.bench import measure
 from hil.bench.figures import HIGHER, INFO, LOWER, Figure
 from hil.bench.floatops import avr_libc_floor, op_costs, step_floor
+from hil.bench.hotspots import HotProfile, hotspots
 from hil.bench.profile import ReplayProfile, profile_recording
 from hil.link.paths import FIRMWARE_ELF
 
@@ -33,6 +35,7 @@ class BenchConfig:
     elf: Path = FIRMWARE_ELF
     baud: int = 500000
     repeat: int = 1                       # wall-timed parts run this often; the best run is kept
+    hot: int = 0                          # > 0: also profile awake cycles by address, this many top rows
     progress: Callable[[str], None] | None = None
 
     def resolved(self) -> "BenchConfig":
@@ -42,7 +45,7 @@ class BenchConfig:
             reference_s=self.reference_s if self.reference_s is not None else (5.0 if q else None),
             profile_periods=self.profile_periods if self.profile_periods is not None else (50 if q else None),
             mcap_messages=self.mcap_messages or (2000 if q else 50000), elf=Path(self.elf), baud=self.baud,
-            repeat=max(1, self.repeat), progress=self.progress)
+            repeat=max(1, self.repeat), hot=max(0, self.hot), progress=self.progress)
 
 
 @dataclass
@@ -53,6 +56,7 @@ class BenchResult:
     float_ops: list[dict]
     meta: dict
     notes: list[str] = field(default_factory=list)
+    hot: HotProfile | None = None        # --hot: where the awake cycles go
 
     def values(self) -> dict:
         """key -> value of every figure (the top level of ``--json``)."""
@@ -65,6 +69,8 @@ class BenchResult:
         out["float_ops"] = self.float_ops
         out["meta"] = self.meta
         out["notes"] = self.notes
+        if self.hot is not None:
+            out["hotspots"] = dataclasses.asdict(self.hot)
         return out
 
 
@@ -110,7 +116,9 @@ def run_bench(config: BenchConfig) -> BenchResult:
                 f"hil.session.Session, --target sim rect AH2, lockstep 100 Hz, {flat['sim_s']:g} s in "
                 f"{flat['wall_s']:.2f} s wall", 20.0, HIGHER, "speed")
         _step(cfg, "replaying the recording with soft-float calls counted")
-        prof = profile_recording(rec_path, cfg.elf, cfg.profile_periods)
+        pc_file = Path(tmp) / "pc-profile.txt" if cfg.hot else None
+        prof = profile_recording(rec_path, cfg.elf, cfg.profile_periods, pc_profile=pc_file)
+        hot = hotspots(pc_file, cfg.elf, prof.periods, cfg.hot) if pc_file is not None else None
         _step(cfg, "reading the recording back")
         read = best_of(cfg.repeat, lambda: measure.recording_read(rec_path), "replay_msgs_per_s")
         _step(cfg, "hil check on the recording")
@@ -147,7 +155,7 @@ def run_bench(config: BenchConfig) -> BenchResult:
                 profile_periods=prof.periods, elf=str(cfg.elf), baud=cfg.baud, git_revision=git_revision(),
                 host=platform.node(), python=platform.python_version(), machine=platform.machine(),
                 date=time.strftime("%Y-%m-%dT%H:%M:%S%z"), bench_wall_s=time.perf_counter() - t_start)
-    return BenchResult(figs, float_ops, meta, notes)
+    return BenchResult(figs, float_ops, meta, notes, hot)
 
 
 def _load_avg() -> float | None:

@@ -63,6 +63,9 @@ typedef struct {
   uint32_t idle_stop;   /* of the run in progress: 0, or cycles of TX silence that end it */
   bytebuf_t reply;
   call_counter_t calls; /* --count-calls; calls.n == 0: off, the run loop does no extra work */
+  uint64_t *pc_cycles;  /* --profile: awake cycles per flash word, NULL when off */
+  uint64_t pc_sleep;    /* --profile: cycles asleep */
+  uint32_t pc_words;
 } bridge_t;
 
 static void die_usage(const char *msg, const char *arg) {
@@ -223,8 +226,15 @@ static void run_to(bridge_t *br, uint64_t target, uint32_t idle_stop) {
   while (avr->cycle < target) {
     if (br->rx_queue.len && !br->xoff) feed_rx(br);
     uint32_t prev_pc = avr->pc;
+    uint64_t prev_cycle = avr->cycle, prev_sleep = sleep_cycles;
     int state = avr_run(avr); /* one instruction (and any interrupt it lets in) per call */
     if (br->calls.n) count_calls_step(&br->calls, avr, prev_pc);
+    if (br->pc_cycles) { /* cycles asleep (lockstep_sleep) are not the instruction's */
+      uint64_t slept = sleep_cycles - prev_sleep, ran = avr->cycle - prev_cycle;
+      slept = slept > ran ? ran : slept;
+      br->pc_sleep += slept;
+      if (prev_pc / 2 < br->pc_words) br->pc_cycles[prev_pc / 2] += ran - slept;
+    }
     if (state == cpu_Done || state == cpu_Crashed) break;
     if (idle_stop && br->tx_bytes.len && avr->cycle - br->last_tx_cycle >= idle_stop) break;
   }
@@ -324,16 +334,31 @@ static unsigned long parse_number(const char *s, const char *what) {
 }
 
 static const char usage[] =
-    "usage: simavr_bridge [--mcu atmega2560] [--freq 16000000] [--baud 500000] [--count-calls ADDR[,ADDR...]] FILE.elf";
+    "usage: simavr_bridge [--mcu atmega2560] [--freq 16000000] [--baud 500000] [--count-calls ADDR[,ADDR...]]\n"
+    "                     [--profile OUT.txt] FILE.elf";
+
+/* --profile: at exit, one line per flash byte address that ran ("0x%05x cycles"), after "sleep N". */
+static void write_profile(const bridge_t *br, const char *path) {
+  FILE *f = fopen(path, "w");
+  if (!f) {
+    fprintf(stderr, "simavr_bridge: cannot write the profile %s\n", path);
+    return;
+  }
+  fprintf(f, "sleep %llu\n", (unsigned long long)br->pc_sleep);
+  for (uint32_t w = 0; w < br->pc_words; w++)
+    if (br->pc_cycles[w]) fprintf(f, "0x%05x %llu\n", (unsigned)(w * 2), (unsigned long long)br->pc_cycles[w]);
+  fclose(f);
+}
 
 int main(int argc, char **argv) {
-  const char *mcu = "atmega2560", *path = NULL, *count_calls = NULL;
+  const char *mcu = "atmega2560", *path = NULL, *count_calls = NULL, *profile = NULL;
   unsigned long freq = 16000000, baud = 500000;
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "--mcu") && i + 1 < argc) mcu = argv[++i];
     else if (!strcmp(argv[i], "--freq") && i + 1 < argc) freq = parse_number(argv[++i], "--freq");
     else if (!strcmp(argv[i], "--baud") && i + 1 < argc) baud = parse_number(argv[++i], "--baud");
     else if (!strcmp(argv[i], "--count-calls") && i + 1 < argc) count_calls = argv[++i];
+    else if (!strcmp(argv[i], "--profile") && i + 1 < argc) profile = argv[++i];
     else if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
       puts(usage);
       return 0;
@@ -374,6 +399,11 @@ int main(int argc, char **argv) {
   br.avr = avr;
   br.calls.active = -1;
   if (count_calls) parse_count_calls(&br.calls, count_calls);
+  if (profile) {
+    br.pc_words = (avr->flashend + 1u) / 2u;
+    br.pc_cycles = calloc(br.pc_words, sizeof *br.pc_cycles);
+    if (!br.pc_cycles) die_usage("no memory for --profile", NULL);
+  }
   uint32_t flags = 0;
   avr_ioctl(avr, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
   flags &= ~(uint32_t)(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
@@ -447,6 +477,7 @@ int main(int argc, char **argv) {
       default: die_protocol("unknown request", op);
     }
   }
+  if (profile) write_profile(&br, profile);
   avr_terminate(avr);
   return 0;
 }
