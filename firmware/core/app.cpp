@@ -235,7 +235,7 @@ static void run_timers(App &app)
         if ((int32_t)(now - app.timing.next_heartbeat_us) >= 0) app.timing.next_heartbeat_us = now + HEARTBEAT_PERIOD_US;
         send_heartbeat(app);
     }
-    if (failsafe_poll(app.failsafe, now, app.model.period_us, app.model.link_loss_n)) {
+    if (failsafe_poll(app.failsafe, now, app.model.period_us, app.model.loss_span_us)) {
         const float zero[4] = {0.0f, 0.0f, 0.0f, 0.0f};
         board_motor_out(zero);
         send_actuator(app, now, zero, 0, STATUS_LINK_LOSS);

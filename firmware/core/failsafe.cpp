@@ -16,11 +16,11 @@ uint8_t failsafe_frame(FailsafeState &fs, uint32_t now_us)
     return ended;
 }
 
-uint8_t failsafe_poll(FailsafeState &fs, uint32_t now_us, uint32_t period_us, uint16_t periods)
+uint8_t failsafe_poll(FailsafeState &fs, uint32_t now_us, uint32_t period_us, uint32_t loss_span_us)
 {
     if (!fs.armed) return 0;
     if (!fs.tripped) {
-        if ((uint32_t)(now_us - fs.last_frame_us) <= (uint32_t)periods * period_us) return 0;
+        if ((uint32_t)(now_us - fs.last_frame_us) <= loss_span_us) return 0;
         fs.tripped = 1;
         ++fs.losses;
         fs.last_tick_us = now_us;

@@ -15,5 +15,6 @@ struct FailsafeState {
 void failsafe_disarm(FailsafeState &fs);
 /** A valid sensor frame at board time now_us; returns 1 if it ends a loss episode. */
 uint8_t failsafe_frame(FailsafeState &fs, uint32_t now_us);
-/** Poll at board time now_us; returns 1 when a zero-torque HIL_ACTUATOR is due now. */
-uint8_t failsafe_poll(FailsafeState &fs, uint32_t now_us, uint32_t period_us, uint16_t periods);
+/** Poll at board time now_us; returns 1 when a zero-torque HIL_ACTUATOR is due now. loss_span_us is
+ *  LINK_LOSS_N periods (Model.loss_span_us, solved once: the poll runs on every loop iteration). */
+uint8_t failsafe_poll(FailsafeState &fs, uint32_t now_us, uint32_t period_us, uint32_t loss_span_us);

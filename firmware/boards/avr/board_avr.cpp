@@ -142,7 +142,11 @@ uint32_t board_micros(void)
         t = TCNT1;
         if ((TIFR1 & _BV(TOV1)) && t < 0x8000u) ++ovf;
     }
-    return (ovf << 12) + (t >> 4); /* 65536 cycles = 4096 us at 16 MHz */
+    /* ovf * 4096 + t / 16 (65536 cycles = 4096 us at 16 MHz), in 16-bit halves: a 32-bit shift by 12
+     * is a 12-step loop on the AVR, and this runs on every loop iteration */
+    const uint16_t lo = (uint16_t)((uint16_t)ovf << 12) | (uint16_t)(t >> 4);
+    const uint16_t hi = (uint16_t)(ovf >> 4);
+    return ((uint32_t)hi << 16) | lo;
 }
 
 uint32_t board_cycle_hz(void) { return F_CPU; }
