@@ -247,14 +247,21 @@ static void run_timers(App &app)
     }
 }
 
+/* While a frame streams in, the loop wakes once per byte; the timers (heartbeat, link loss,
+ * parameter list) then run on every TIMERS_EVERY-th such wake (a third of a millisecond at
+ * 500000 baud), and always after a message or a wake without bytes (timer tick, TX drained). */
+static const uint8_t TIMERS_EVERY = 16;
+
 void app_loop(App &app)
 {
     const uint32_t t0 = board_cycles();
     uint8_t byte;
-    uint8_t handled_step = 0;
+    uint8_t handled_step = 0, got_bytes = 0, got_message = 0;
     /* bounded: at most one ring's worth of bytes per iteration, stop after a control step */
     for (uint16_t budget = 512; budget > 0 && board_uart_read(&byte); --budget) {
+        got_bytes = 1;
         if (!link_feed(app.link, byte)) continue;
+        got_message = 1;
         const uint8_t is_step = app.link.rx.msgid == MAVLINK_MSG_ID_HIL_SENSOR_FRAME;
         on_message(app, app.link.rx);
         if (is_step) {
@@ -262,7 +269,10 @@ void app_loop(App &app)
             break;
         }
     }
-    run_timers(app);
+    if (!got_bytes || got_message || ++app.timing.byte_wakes >= TIMERS_EVERY) {
+        app.timing.byte_wakes = 0;
+        run_timers(app);
+    }
     if (handled_step) app.timing.loop_cycles = board_cycles() - t0;
     else if (board_uart_available() == 0) board_idle();
 }

@@ -19,6 +19,7 @@ struct AppTiming {
     int16_t param_list_next;   /* next PARAM_VALUE of a PARAM_REQUEST_LIST, -1 when idle */
     uint8_t last_frame_seq;
     uint8_t overrun_pending;   /* next reply carries OVERRUN */
+    uint8_t byte_wakes;        /* loop iterations that only took bytes since the timers last ran */
 };
 
 /** All firmware state. */
