@@ -154,6 +154,11 @@ def load_run(path: Path, until_s: float | None = None) -> RunData:
     return run if until_s is None else _until(run, until_s)
 
 
+def clear_cache() -> None:
+    """Forget the recordings load_run has read (for timing it, or after a file changed in place)."""
+    _load_run_cached.cache_clear()
+
+
 def _until(run: RunData, until_s: float) -> RunData:
     """The part of a run whose frame time is at most until_s."""
     lim = until_s * 1e6

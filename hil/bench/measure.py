@@ -101,12 +101,13 @@ def recording_read(path: Path) -> dict:
 def check_throughput(path: Path) -> dict:
     """``hil check`` on a recording, timed in-process; empty if hil.check is not there or fails."""
     try:
-        from hil.check import CheckConfig, run_check
+        from hil.check import CheckConfig, clear_cache, run_check
     except ImportError as exc:
         return {"check_note": f"hil check unavailable: {exc}"}
     from hil.record import open_recording
 
     n = open_recording(path).message_count
+    clear_cache()  # a repeat (--repeat) must read and decode the file again, not time the cache
     t0 = time.perf_counter()
     try:
         report = run_check(CheckConfig(file=path))
