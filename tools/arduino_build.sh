@@ -8,9 +8,10 @@
 set -euo pipefail
 sketch=${1:?usage: arduino_build.sh SKETCH_DIR OUT.elf}
 out=${2:?usage: arduino_build.sh SKETCH_DIR OUT.elf}
-core=${ARDUINO_AVR_DIR:-/usr/share/arduino/hardware/arduino/avr}
-if [ ! -f "$core/cores/arduino/Arduino.h" ]; then
-  echo "arduino_build: no Arduino AVR core at $core (install arduino-core-avr: tools/setup.sh)" >&2
+# the core's folder as the package installed it (ARDUINO_AVR_DIR overrides)
+core=${ARDUINO_AVR_DIR:-$(dpkg -L arduino-core-avr 2>/dev/null | sed -n 's|/cores/arduino/Arduino.h$||p' | head -n 1)}
+if [ -z "$core" ] || [ ! -f "$core/cores/arduino/Arduino.h" ]; then
+  echo "arduino_build: no Arduino AVR core${core:+ at $core} (install arduino-core-avr: tools/setup.sh)" >&2
   exit 2
 fi
 name=$(basename "$sketch")
