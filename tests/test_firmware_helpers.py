@@ -128,6 +128,21 @@ S3 = ctypes.c_int16 * 3
 U6 = ctypes.c_uint16 * 6
 
 
+def core_step(core: ctypes.CDLL, f: dict) -> tuple[list[float], int]:
+    """One mh_step on a HIL_SENSOR_FRAME dict (the reference pipeline's frame): (torques, status)."""
+    torque, status = F4(), ctypes.c_uint8()
+    core.mh_step(f["time_us"], F3(*f["ref_pos"]), F3(*f["ref_vel"]), F3(*f["ref_acc"]), I4(*f["enc"]),
+                 S3(*f["acc"]), f["gyro_z"], f["heading"], torque, ctypes.byref(status))
+    return list(torque), status.value
+
+
+def core_state(core: ctypes.CDLL) -> tuple[list[float], ...]:
+    """mh_state: (est_pos, est_vel, lambda_hat, tau_bar, s), each three floats."""
+    out = F3(), F3(), F3(), F3(), F3()
+    core.mh_state(*out)
+    return tuple(list(v) for v in out)
+
+
 def load_core(path: Path = HOST_LIB) -> ctypes.CDLL:
     """Load libmecanum_core.so with the PIPELINE.md C API signatures declared."""
     lib = ctypes.CDLL(str(path))

@@ -2,13 +2,12 @@
 plant.reference, stage by stage on random states and then over whole closed-form runs."""
 from __future__ import annotations
 
-import ctypes
 import math
 
 import numpy as np
 import pytest
 
-from test_firmware_helpers import F3, F4, I4, S3, U6, build_firmware, load_core
+from test_firmware_helpers import F3, F4, U6, build_firmware, load_core, core_step, core_state
 
 from plant.reference import Pipeline
 from plant.reference import allocation, controller, guard
@@ -88,16 +87,13 @@ def _run_both(core, params, frames, pose0, ranges=None):
     worst_t = worst_pos = worst_lam = 0.0
     statuses_differ = 0
     for f in frames:
-        torque, status = F4(), ctypes.c_uint8()
-        core.mh_step(f["time_us"], F3(*f["ref_pos"]), F3(*f["ref_vel"]), F3(*f["ref_acc"]), I4(*f["enc"]),
-                     S3(*f["acc"]), f["gyro_z"], f["heading"], torque, ctypes.byref(status))
+        torque, status = core_step(core, f)
         out = ref.step(f)
-        pos, vel, lam, tb, s = F3(), F3(), F3(), F3(), F3()
-        core.mh_state(pos, vel, lam, tb, s)
+        pos, vel, lam, tb, s = core_state(core)
         worst_t = max(worst_t, max(abs(a - b) for a, b in zip(torque, out.torque)))
         worst_pos = max(worst_pos, max(abs(a - b) for a, b in zip(pos, out.est_pos)))
         worst_lam = max(worst_lam, max(abs(a - b) / max(1e-3, abs(b)) for a, b in zip(lam, out.lambda_hat)))
-        statuses_differ += status.value != out.status
+        statuses_differ += status != out.status
     return worst_t, worst_pos, worst_lam, statuses_differ
 
 

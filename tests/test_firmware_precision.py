@@ -3,13 +3,12 @@ weakest: 100 m from the origin (tracking error ~1e-3 m against positions of ~100
 whose intervals are not one period (lost frames, long gaps)."""
 from __future__ import annotations
 
-import ctypes
 import math
 
 import numpy as np
 import pytest
 
-from test_firmware_helpers import F3, F4, I4, S3
+from test_firmware_helpers import F3, core_state, core_step
 
 from plant.reference import ControllerParams, Pipeline
 from plant.sensors import encode_heading
@@ -66,12 +65,9 @@ def run_both(core, params, frames, pose0):
     worst_lam = np.zeros(3)
     worst_t = 0.0
     for f in frames:
-        torque, status = F4(), ctypes.c_uint8()
-        core.mh_step(f["time_us"], F3(*f["ref_pos"]), F3(*f["ref_vel"]), F3(*f["ref_acc"]), I4(*f["enc"]),
-                     S3(*f["acc"]), f["gyro_z"], f["heading"], torque, ctypes.byref(status))
+        torque, status = core_step(core, f)
         out = ref.step(f)
-        pos, vel, lam, tb, s = F3(), F3(), F3(), F3(), F3()
-        core.mh_state(pos, vel, lam, tb, s)
+        pos, vel, lam, tb, s = core_state(core)
         rel = [abs(a - b) / max(abs(b), abs(z)) for a, b, z in zip(lam, out.lambda_hat, params.lam0)]
         worst_lam = np.maximum(worst_lam, rel)
         worst_t = max(worst_t, max(abs(a - b) for a, b in zip(torque, out.torque)))
@@ -100,17 +96,13 @@ def test_lost_frames_use_the_real_interval(core, params):
     assert max(worst_lam) < 1e-4 and worst_t <= 1e-4 * params.TAU_MAX
     # velocity right after a single lost frame: about the true 0.5 m/s, not twice it
     core.mh_reset(F3(*pose0))
-    vel = F3()
     for k, f in enumerate(frames[:208]):
         if k == 207:
             continue   # lost
-        core.mh_step(f["time_us"], F3(*f["ref_pos"]), F3(*f["ref_vel"]), F3(*f["ref_acc"]), I4(*f["enc"]),
-                     S3(*f["acc"]), f["gyro_z"], f["heading"], F4(), ctypes.byref(ctypes.c_uint8()))
+        core_step(core, f)
     f = frames[208]
-    core.mh_step(f["time_us"], F3(*f["ref_pos"]), F3(*f["ref_vel"]), F3(*f["ref_acc"]), I4(*f["enc"]),
-                 S3(*f["acc"]), f["gyro_z"], f["heading"], F4(), ctypes.byref(ctypes.c_uint8()))
-    pos, lam, tb, s = F3(), F3(), F3(), F3()
-    core.mh_state(pos, vel, lam, tb, s)
+    core_step(core, f)
+    vel = core_state(core)[1]
     assert math.hypot(vel[0], vel[1]) == pytest.approx(0.5, rel=0.02)
 
 
@@ -130,11 +122,9 @@ def test_a_gap_longer_than_link_loss_keeps_the_displacement(core, params):
         nogap = ref_nogap.step(f)
         if 100 <= k < gap_end:
             continue
-        core.mh_step(f["time_us"], F3(*f["ref_pos"]), F3(*f["ref_vel"]), F3(*f["ref_acc"]), I4(*f["enc"]),
-                     S3(*f["acc"]), f["gyro_z"], f["heading"], F4(), ctypes.byref(ctypes.c_uint8()))
+        core_step(core, f)
         out = ref.step(f)
-        pos, vel, lam, tb, s = F3(), F3(), F3(), F3(), F3()
-        core.mh_state(pos, vel, lam, tb, s)
+        pos, vel, lam, tb, s = core_state(core)
         if k == 99:
             lam_before, vel_before = tuple(lam), tuple(vel)
         if k == gap_end:

@@ -10,7 +10,7 @@ import math
 
 import pytest
 
-from test_firmware_helpers import F3, booted_avr, F4, I4, S3, U6, build_firmware, load_core
+from test_firmware_helpers import F3, booted_avr, U6, build_firmware, load_core, core_step, core_state
 
 from plant.reference import ControllerParams, Pipeline
 
@@ -103,12 +103,10 @@ def test_guard_distance_limit_is_the_float_rule():
             ref.set_ranges(*ranges)
             for k in (0, 1):
                 f = _frame(k)
-                torque, status = F4(), ctypes.c_uint8()
-                core.mh_step(f["time_us"], F3(*f["ref_pos"]), F3(*f["ref_vel"]), F3(*f["ref_acc"]), I4(*f["enc"]),
-                             S3(*f["acc"]), f["gyro_z"], f["heading"], torque, ctypes.byref(status))
+                torque, status = core_step(core, f)
                 out = ref.step(f)
-            assert status.value & BOUNDARY == out.status & BOUNDARY, (
-                f"GUARD_DIST {dist_param}, {mm} mm: firmware status {status.value}, reference {out.status}")
+            assert status & BOUNDARY == out.status & BOUNDARY, (
+                f"GUARD_DIST {dist_param}, {mm} mm: firmware status {status}, reference {out.status}")
             assert max(abs(a - b) for a, b in zip(torque, out.torque)) <= 1e-4 * params.TAU_MAX
     core.mh_set_param(b"GUARD_DIST", params.GUARD_DIST)
 
@@ -135,9 +133,7 @@ def test_heading_quadrant_edges_track_reference(heading):
     for k in range(3):
         f = _frame(k, heading=heading - 3 * k if heading > 0 else heading + 3 * k)
         f["ref_pos"] = [0.1, 0.0, float(ctypes.c_float(heading * lsb).value)]
-        torque, status = F4(), ctypes.c_uint8()
-        core.mh_step(f["time_us"], F3(*f["ref_pos"]), F3(*f["ref_vel"]), F3(*f["ref_acc"]), I4(*f["enc"]),
-                     S3(*f["acc"]), f["gyro_z"], f["heading"], torque, ctypes.byref(status))
+        torque, status = core_step(core, f)
         out = ref.step(f)
         worst = max(worst, max(abs(a - b) for a, b in zip(torque, out.torque)))
     assert worst <= 1e-5 * params.TAU_MAX, f"heading {heading}: torque differs by {worst:.3g} N.m"
@@ -155,12 +151,9 @@ def test_reset_pose_with_many_turns_keeps_theta_finite(theta0):
     heading = 5000
     for k in range(3):
         f = _frame(k, heading=heading)
-        torque, status = F4(), ctypes.c_uint8()
-        core.mh_step(f["time_us"], F3(*f["ref_pos"]), F3(*f["ref_vel"]), F3(*f["ref_acc"]), I4(*f["enc"]),
-                     S3(*f["acc"]), f["gyro_z"], f["heading"], torque, ctypes.byref(status))
+        torque, status = core_step(core, f)
         assert all(math.isfinite(t) for t in torque)
-    pos, vel, lam, tb, s = F3(), F3(), F3(), F3(), F3()
-    core.mh_state(pos, vel, lam, tb, s)
+    pos, vel, lam, tb, s = core_state(core)
     a = heading * 2 * math.pi / 65536
     assert math.isfinite(pos[2])
     assert abs(math.remainder(pos[2] - a, 2 * math.pi)) < 1e-6 * max(1.0, abs(pos[2]))
