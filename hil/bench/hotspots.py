@@ -76,10 +76,10 @@ def _base(name: str) -> str:
     return name.split(" [clone")[0].split("(")[0]
 
 
-def _locate(elf: Path, addresses: list[int]) -> dict[int, tuple[str, str]]:
-    """address -> (file:line of the innermost inlined frame, its function), via avr-addr2line; the line only
-    when addr2line's outermost frame is the symbol the address lies in (code without debug info, libgcc
-    and avr-libc, would otherwise be charged to a neighbouring compile unit)."""
+def _locate(elf: Path, addresses: list[int]) -> dict[int, tuple[str, str, str]]:
+    """address -> (file:line of the innermost inlined frame, its function, the symbol the address lies
+    in), via avr-addr2line and avr-nm; the line only when addr2line's outermost frame is that symbol
+    (code without debug info, libgcc and avr-libc, would otherwise be charged to a neighbouring unit)."""
     tool = shutil.which("avr-addr2line")
     if tool is None:
         raise BenchError("avr-addr2line not found", "install binutils-avr (tools/setup.sh does)")
@@ -99,15 +99,16 @@ def _locate(elf: Path, addresses: list[int]) -> dict[int, tuple[str, str]]:
         i += 2
     syms = _symbols(elf)
     starts = [s[0] for s in syms]
-    where: dict[int, tuple[str, str]] = {}
+    where: dict[int, tuple[str, str, str]] = {}
     for a in addresses:
         k = bisect.bisect_right(starts, a) - 1
         symbol = syms[k][2] if k >= 0 and a < syms[k][1] else "??"
         chain = frames.get(a, [])
         if chain and _base(chain[-1][0]) == _base(symbol) and not chain[0][1].startswith("??"):
-            where[a] = (_short(chain[0][1]), chain[0][0] if len(chain) == 1 else f"{_base(chain[0][0])} in {symbol}")
+            func = chain[0][0] if len(chain) == 1 else f"{_base(chain[0][0])} in {symbol}"
+            where[a] = (_short(chain[0][1]), func, symbol)
         else:
-            where[a] = (f"{symbol} (no line info)", symbol)
+            where[a] = (f"{symbol} (no line info)", symbol, symbol)
     return where
 
 
@@ -131,21 +132,17 @@ def hotspots(profile: Path, elf: Path, periods: int, top: int = 20) -> HotProfil
     where = _locate(elf, sorted(cycles)) if cycles else {}
     by_line: dict[tuple[str, str], int] = defaultdict(int)
     by_func: dict[str, int] = defaultdict(int)
-    syms = _symbols(elf)
-    starts = [s[0] for s in syms]
     for addr, c in cycles.items():
-        loc, func = where.get(addr, ("??:0", "??"))
+        loc, func, symbol = where[addr]
         by_line[(loc, func)] += c
-        k = bisect.bisect_right(starts, addr) - 1
-        by_func[syms[k][2] if k >= 0 and addr < syms[k][1] else "??"] += c
+        by_func[symbol] += c
 
-    def rows(items):
-        ranked = sorted(items, key=lambda kv: -kv[1])[:top]
-        return ranked
+    def top_rows(totals: dict) -> list:
+        return sorted(totals.items(), key=lambda kv: -kv[1])[:top]
 
     prof = HotProfile(periods=periods, awake_cycles=awake, sleep_cycles=sleep)
-    prof.lines = [HotLine(loc, func, c / per, c / awake if awake else 0.0) for (loc, func), c in rows(by_line.items())]
-    prof.functions = [HotLine(func, func, c / per, c / awake if awake else 0.0) for func, c in rows(by_func.items())]
+    prof.lines = [HotLine(loc, func, c / per, c / awake if awake else 0.0) for (loc, func), c in top_rows(by_line)]
+    prof.functions = [HotLine(sym, sym, c / per, c / awake if awake else 0.0) for sym, c in top_rows(by_func)]
     return prof
 
 
