@@ -214,6 +214,13 @@ static void count_calls_step(call_counter_t *cc, const avr_t *avr, uint32_t prev
   }
 }
 
+/* --profile: an instruction's cycles to its address, less the cycles the CPU slept inside it. */
+static void profile_charge(bridge_t *br, uint32_t pc, uint64_t ran, uint64_t slept) {
+  if (slept > ran) slept = ran;
+  br->pc_sleep += slept;
+  if (pc / 2 < br->pc_words) br->pc_cycles[pc / 2] += ran - slept;
+}
+
 static int mcu_stopped(const avr_t *avr) { return avr->state == cpu_Crashed || avr->state == cpu_Done; }
 
 /* Runs to `target` (or until the MCU stops, or until the line has been idle for idle_stop
@@ -226,15 +233,11 @@ static void run_to(bridge_t *br, uint64_t target, uint32_t idle_stop) {
   while (avr->cycle < target) {
     if (br->rx_queue.len && !br->xoff) feed_rx(br);
     uint32_t prev_pc = avr->pc;
-    uint64_t prev_cycle = avr->cycle, prev_sleep = sleep_cycles;
+    uint64_t prev_cycle = 0, prev_sleep = 0;
+    if (br->pc_cycles) prev_cycle = avr->cycle, prev_sleep = sleep_cycles; /* --profile only */
     int state = avr_run(avr); /* one instruction (and any interrupt it lets in) per call */
     if (br->calls.n) count_calls_step(&br->calls, avr, prev_pc);
-    if (br->pc_cycles) { /* cycles asleep (lockstep_sleep) are not the instruction's */
-      uint64_t slept = sleep_cycles - prev_sleep, ran = avr->cycle - prev_cycle;
-      slept = slept > ran ? ran : slept;
-      br->pc_sleep += slept;
-      if (prev_pc / 2 < br->pc_words) br->pc_cycles[prev_pc / 2] += ran - slept;
-    }
+    if (br->pc_cycles) profile_charge(br, prev_pc, avr->cycle - prev_cycle, sleep_cycles - prev_sleep);
     if (state == cpu_Done || state == cpu_Crashed) break;
     if (idle_stop && br->tx_bytes.len && avr->cycle - br->last_tx_cycle >= idle_stop) break;
   }
