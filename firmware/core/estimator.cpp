@@ -39,7 +39,7 @@ static inline void pos_add(PosSum &p, float ticks, const Model &m)
 
 /** The constant's second part on the ticks since the last fold (alone, the float32 rounding of the
  *  metres per tick, up to 3e-8, would scale every distance travelled: 3 um per 100 m, which the
- *  adaptation integrates), then lo into hi by Fast2Sum (lo stays a few float32 roundings). */
+ *  adaptation integrates), then lo (the adds' rounding errors and that rest) into hi by Fast2Sum. */
 static inline void pos_fold(PosSum &p, const Model &m)
 {
     p.lo += p.ticks * m.dist_half_per_tick_lo;
@@ -116,8 +116,7 @@ void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_
         float turns = (st.theta - (float)in.heading * HEADING_RAD) * MH_INV_TWO_PI;
         /* the count must fit an int32 for any reset pose: beyond 16,383 turns (1e5 rad, where
          * float32 theta has lost its resolution anyway) theta is held at that many turns */
-        if (!(turns <= MAX_RESET_TURNS)) turns = turns > 0.0f ? MAX_RESET_TURNS : -MAX_RESET_TURNS;
-        else if (turns < -MAX_RESET_TURNS) turns = -MAX_RESET_TURNS;
+        if (!(fabsf(turns) <= MAX_RESET_TURNS)) turns = turns > 0.0f ? MAX_RESET_TURNS : -MAX_RESET_TURNS;
         st.heading_count = (int32_t)in.heading + lrintf(turns) * (int32_t)MH_HEADING_LSB_PER_TURN;
         st.theta = heading_angle(st.heading_count);
         st.heading_prev = in.heading;
