@@ -96,6 +96,7 @@ class ParamTable:
 
     specs: Mapping[str, ParamSpec]
     constants: Mapping[str, Any]
+    profiles: Mapping[str, Mapping[str, float]] = field(default_factory=dict)   # [profiles.NAME] tables
 
     @classmethod
     def load(cls, path: Path | None = None) -> "ParamTable":
@@ -126,7 +127,20 @@ class ParamTable:
                                     unit=str(raw.get("unit", "")), index=i, integer=integer)
         if not specs:
             raise ParamError(f"{p}: no [[param]] entries; restore them")
-        return cls(specs, dict(data.get("constants", {})))
+        profiles: dict[str, dict[str, float]] = {}
+        for prof, values in data.get("profiles", {}).items():
+            for name, v in values.items():
+                if name not in specs:
+                    raise ParamError(f"{p}: [profiles.{prof}] sets unknown parameter {name!r}; use a [[param]] name")
+                if not (isinstance(v, (int, float)) and specs[name].min <= v <= specs[name].max):
+                    raise ParamError(f"{p}: [profiles.{prof}] {name} = {v!r} outside [{specs[name].min:g}, "
+                                     f"{specs[name].max:g}]; fix the value")
+            profiles[prof] = {n: float(v) for n, v in values.items()}
+        return cls(specs, dict(data.get("constants", {})), profiles)
+
+    def profile_values(self, name: str) -> dict[str, float]:
+        """The parameters a plant profile sets on the board ([profiles.NAME]; none for a profile without a table)."""
+        return dict(self.profiles.get(name, {}))
 
     def __getitem__(self, name: str) -> ParamSpec:
         try:

@@ -66,12 +66,22 @@ class WorldConfig:
             raise ConfigError(f"duration_s={self.duration_s!r} must be > 0 or None (the trajectory's length)")
 
 
-def profile_params(profile: str, robot_toml: Optional[str] = None) -> dict:
-    """Controller parameters a profile sets on the board: the robot's encoder counts and Lambda_hat's
-    projection onto physical bounds (anti-windup); none for the paper profile (its results stay as they were)."""
+def profile_params(profile: str, robot_toml: Optional[str] = None, scenario: Optional[str] = None) -> dict:
+    """Controller parameters a profile sets on the board: params.toml's [profiles.NAME] table (the robot's
+    anti-windup and sensor fusion), the robot's encoder counts and, for a scenario with walls, the walls the
+    estimator ranges against; none for the paper profile (its results stay as they were)."""
     if profile != "robot":
         return {}
-    return {"ENC_CPR": profile_models(profile, robot_toml).cpr, "LAM_PROJECT": 1}
+    prof = profile_models(profile, robot_toml)
+    # the rangers' distances corrected to the air's speed of sound (the AHRS reports its temperature)
+    out = {"ENC_CPR": prof.cpr, "RANGE_SCALE": prof.ranger.sound_speed / prof.ranger.assumed_speed,
+           **param_table().profile_values(profile)}
+    arena = make_scenario(scenario).arena if scenario is not None else None
+    if arena is not None:
+        out.update(ARENA_XMIN=arena[0], ARENA_YMIN=arena[1], ARENA_XMAX=arena[2], ARENA_YMAX=arena[3])
+    else:
+        out["WALL_GAIN"] = 0.0            # no known walls: the correction stays off
+    return out
 
 
 def effective_cpr(config: WorldConfig) -> float:

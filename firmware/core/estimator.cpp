@@ -75,6 +75,11 @@ void estimator_reset(EstimatorState &st, const float pose[3])
     st.first = 1;
     st.resync = 0;
     st.rebased = 0;
+    st.head_delta = 0.0f;
+    st.head_lsb = 0;
+    st.wall_next = MH_RANGER_COUNT;
+    st.wall_armed = 0;
+    st.wall_time = 0;
 }
 
 void estimator_position(const EstimatorState &st, float out[2])
@@ -108,11 +113,11 @@ void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_
                       float *sin_theta, float *cos_theta)
 {
     frame_interval(st, time_us, m);
-    heading_sincos(in.heading, sin_theta, cos_theta);
     if (st.first) {
         /* theta = theta + wrap_pi(heading - theta) (PIPELINE.md 1.1) from the reset pose, as a whole
          * count: the heading sample plus the turns that bring it nearest theta. Then only the
          * encoder baseline; at rest */
+        heading_sincos(in.heading, sin_theta, cos_theta);
         float turns = (st.theta - (float)in.heading * HEADING_RAD) * MH_INV_TWO_PI;
         /* the count must fit an int32 for any reset pose: beyond 16,383 turns (1e5 rad, where
          * float32 theta has lost its resolution anyway) theta is held at that many turns */
@@ -120,6 +125,8 @@ void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_
         st.heading_count = (int32_t)in.heading + lrintf(turns) * (int32_t)MH_HEADING_LSB_PER_TURN;
         st.theta = heading_angle(st.heading_count);
         st.heading_prev = in.heading;
+        st.head_delta = 0.0f;
+        st.head_lsb = in.heading;
         st.sin_prev = *sin_theta;
         st.cos_prev = *cos_theta;
         for (uint8_t i = 0; i < 4; ++i) {
@@ -132,9 +139,28 @@ void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_
     }
     /* theta += wrap_pi(heading - theta): the binary angle wraps as an int16, so the increment is
      * an integer difference and theta one rounding of the unwrapped count (nothing accumulates) */
-    st.heading_count += (int16_t)(uint16_t)((uint16_t)in.heading - (uint16_t)st.heading_prev);
+    const int16_t dcount = (int16_t)(uint16_t)((uint16_t)in.heading - (uint16_t)st.heading_prev);
+    st.heading_count += dcount;
     st.heading_prev = in.heading;
-    st.theta = heading_angle(st.heading_count);
+    const float gyro = (float)in.gyro_z;
+    int32_t count = st.heading_count;
+    int16_t lsb = in.heading;
+    if (m.head_fused) {
+        /* the complementary filter (PIPELINE.md 1.7) on its offset from the AHRS heading, in LSB:
+         * delta = keep (delta - dcount) + (keep dt + (1 - keep) HEAD_LATENCY) gyro; a long gap or a
+         * link loss (the gyro sample says nothing about the gap) restarts it on the AHRS heading */
+        if (st.rebased) st.head_delta = 0.0f;
+        else {
+            const float a = st.dt_nominal ? m.head_a : m.head_keep_c * st.dt + m.head_klat;
+            st.head_delta = m.head_keep * (st.head_delta - (float)dcount) + a * gyro;
+        }
+        const int16_t n = (int16_t)lrintf(st.head_delta);
+        count += n;
+        lsb = (int16_t)(uint16_t)((uint16_t)lsb + (uint16_t)n);
+    }
+    st.head_lsb = lsb;
+    st.theta = heading_angle(count);
+    heading_sincos(lsb, sin_theta, cos_theta);
 
     /* integer tick sums first (exact), then one conversion each: the pseudo-inverse of J
      * (rows [1,-1,-L] [1,1,L] [1,1,-L] [1,-1,L]) on the wheel ticks */
@@ -159,7 +185,7 @@ void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_
     const float per_tick = st.dt_nominal ? m.vel_half_per_tick : m.dist_half_per_tick / st.dt;
     st.vel[0] = per_tick * ux;
     st.vel[1] = per_tick * uy;
-    st.vel[2] = (float)in.gyro_z * GYRO_SCALE;
+    st.vel[2] = gyro * GYRO_SCALE;
     /* x += v dt as a displacement, compensated; one of x, y folds on two steps of every
      * POS_FOLD_EVERY, so no step pays for both */
     pos_add(st.x, ux, m);
@@ -167,4 +193,46 @@ void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_
     if (st.fold == 0) pos_fold(st.x, m);
     else if (st.fold == 1) pos_fold(st.y, m);
     if (++st.fold >= POS_FOLD_EVERY) st.fold = 0;
+}
+
+/* The rangers' bearings as heading LSB (binary angles), solved at compile time */
+static constexpr uint16_t bearing_lsb(float b)
+{
+    return (uint16_t)(int32_t)(b * ((float)MH_HEADING_LSB_PER_TURN / 6.28318530717959f) + (b >= 0.0f ? 0.5f : -0.5f));
+}
+static_assert(MH_RANGER_COUNT == 6, "RANGER_LSB lists six rangers");
+static constexpr uint16_t RANGER_LSB[MH_RANGER_COUNT] = {
+    bearing_lsb(MH_RANGER_BEARING[0]), bearing_lsb(MH_RANGER_BEARING[1]), bearing_lsb(MH_RANGER_BEARING[2]),
+    bearing_lsb(MH_RANGER_BEARING[3]), bearing_lsb(MH_RANGER_BEARING[4]), bearing_lsb(MH_RANGER_BEARING[5])};
+
+void estimator_walls(EstimatorState &st, const RangesState &r, const Model &m, float sin_theta, float cos_theta)
+{
+    if (!m.wall_on || !r.seen) return;
+    if (!st.wall_armed || r.time_us != st.wall_time) { /* a new HIL_RANGES: work through its six readings */
+        st.wall_armed = 1;
+        st.wall_time = r.time_us;
+        st.wall_next = 0;
+    }
+    uint8_t i = st.wall_next;
+    for (; i < MH_RANGER_COUNT; ++i) {
+        const uint16_t mm = r.range_mm[i];
+        if (mm < MH_RANGE_MIN_MM || mm >= MH_RANGE_NO_ECHO) continue;
+        /* the beam's world direction as a binary angle; the wall whose normal is nearest (quadrant q:
+         * +x, +y, -x, -y) and the incidence, by integer arithmetic */
+        const uint16_t a = (uint16_t)((uint16_t)st.head_lsb + RANGER_LSB[i]);
+        const uint8_t q = (uint8_t)((uint16_t)(a + 0x2000u) >> 14);
+        const int16_t off = (int16_t)(uint16_t)(a - (uint16_t)((uint16_t)q << 14));
+        if (off > m.wall_inc_lsb || off < -m.wall_inc_lsb) continue;
+        /* the mount's coordinate along the wall's normal that the range implies, against the estimate's */
+        PosSum &p = (q & 1) ? st.y : st.x;
+        const float mount = (q & 1) ? sin_theta * MH_RANGER_X[i] + cos_theta * MH_RANGER_Y[i]
+                                    : cos_theta * MH_RANGER_X[i] - sin_theta * MH_RANGER_Y[i];
+        const float dist = (float)mm * m.wall_m_per_mm;
+        const float implied = q < 2 ? m.wall[q] - dist : m.wall[q] + dist;
+        const float innov = implied - ((p.hi + p.lo) + mount);
+        if (fabsf(innov) <= m.wall_gate) p.lo += m.wall_gain * innov; /* folded into hi with the rest */
+        ++i;
+        break; /* one reading per step: the step's cost stays bounded */
+    }
+    st.wall_next = i;
 }

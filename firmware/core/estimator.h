@@ -1,6 +1,8 @@
-/* Stage 1 (PIPELINE.md): encoders, gyro and heading -> pose and world velocity. */
+/* Stage 1 (PIPELINE.md): encoders, gyro and heading -> pose and world velocity; the heading filter
+ * (1.7) and the wall correction from the rangers (1.8). */
 #pragma once
 #include <stdint.h>
+#include "guard.h"
 #include "mathf.h"
 #include "params.h"
 
@@ -30,6 +32,11 @@ struct EstimatorState {
     uint8_t resync;    /* a link-loss episode ended: the next update must not feed the adaptation */
     uint8_t rebased;   /* the last update spans a link loss or a long gap: its velocity is an average
                           over the gap, so the adaptation skips that step */
+    float head_delta;  /* heading filter (1.7): fused heading - AHRS heading, in heading LSB */
+    int16_t head_lsb;  /* the fused heading as a binary angle (the AHRS sample + round(head_delta)) */
+    uint8_t wall_next; /* wall correction (1.8): next ranger of the last HIL_RANGES to consider (6: done) */
+    uint8_t wall_armed; /* a HIL_RANGES has been taken since the reset (wall_time is valid) */
+    uint32_t wall_time; /* time_us of the HIL_RANGES being worked through */
 };
 
 /** The sensor part of one HIL_SENSOR_FRAME. */
@@ -51,3 +58,7 @@ void estimator_position(const EstimatorState &st, float out[2]);
  *  step). Writes sin/cos of the new theta. */
 void estimator_update(EstimatorState &st, const SensorSample &in, uint32_t time_us, const Model &m,
                       float *sin_theta, float *cos_theta);
+/** Wall correction (PIPELINE.md 1.8), after estimator_update: at most one ranger reading of the last
+ *  HIL_RANGES per step, against the known wall its beam meets at small incidence (WALL_GAIN > 0 only);
+ *  sin_theta, cos_theta those estimator_update wrote. */
+void estimator_walls(EstimatorState &st, const RangesState &r, const Model &m, float sin_theta, float cos_theta);

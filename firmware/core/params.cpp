@@ -153,4 +153,22 @@ void model_from_params(const Params &p, Model &m)
     m.mot_ke_q4_s = v[P_MOTOR_KE] * 6.283185307179586f / v[P_ENC_CPR] * MOTOR_U_PER_V * 16.0f;
     const float ke = m.mot_ke_q4_s / m.dt + 0.5f;
     m.mot_ke_q4 = ke < (float)MOTOR_KE_Q4_MAX ? (int32_t)ke : MOTOR_KE_Q4_MAX;
+    /* heading filter in heading LSB: a gyro LSB is (pi/180)/GYRO_LSB_PER_DPS rad/s, a heading LSB
+     * 2 pi / HEADING_LSB_PER_TURN rad */
+    const float tau = v[P_HEAD_TAU];
+    const float lsb_per_gyro = (float)MH_HEADING_LSB_PER_TURN / (360.0f * MH_GYRO_LSB_PER_DPS);
+    m.head_fused = (tau > 0.0f || v[P_HEAD_LATENCY] > 0.0f) ? 1 : 0;
+    m.head_keep = tau / (tau + m.dt);
+    m.head_keep_c = m.head_keep * lsb_per_gyro;
+    m.head_klat = (m.dt / (tau + m.dt)) * v[P_HEAD_LATENCY] * lsb_per_gyro;
+    m.head_a = m.head_keep_c * m.dt + m.head_klat;
+    m.wall_gain = v[P_WALL_GAIN];
+    m.wall_on = m.wall_gain > 0.0f ? 1 : 0;
+    m.wall_gate = v[P_WALL_GATE];
+    m.wall_m_per_mm = v[P_RANGE_SCALE] * 0.001f;
+    m.wall_inc_lsb = (int16_t)(v[P_WALL_INC] * ((float)MH_HEADING_LSB_PER_TURN / 6.28318530717959f));
+    m.wall[0] = v[P_ARENA_XMAX];
+    m.wall[1] = v[P_ARENA_YMAX];
+    m.wall[2] = v[P_ARENA_XMIN];
+    m.wall[3] = v[P_ARENA_YMIN];
 }

@@ -63,6 +63,17 @@ struct Model {
     uint32_t mot_rr_q16;   /* DRV_RDROP / MOTOR_R, Q16 (at most MOTOR_RR_Q16_MAX) */
     int32_t mot_ke_q4;     /* MOTOR_KE 2 pi / ENC_CPR / dt: back-EMF per tick per interval, MOTOR_U, Q4 */
     float mot_ke_q4_s;     /* the same times dt (for an off-schedule interval) */
+    /* sensor fusion (estimator.h, PIPELINE.md 1.7-1.8) */
+    uint8_t head_fused;    /* HEAD_TAU > 0 or HEAD_LATENCY > 0: the complementary heading filter runs */
+    float head_keep;       /* HEAD_TAU / (HEAD_TAU + dt): the share of the filter's offset kept per frame */
+    float head_keep_c;     /* head_keep * gyro LSB -> heading LSB per second (an off-schedule frame) */
+    float head_klat;       /* (1 - head_keep) HEAD_LATENCY * the same: the latency compensation */
+    float head_a;          /* head_keep_c * dt + head_klat: heading LSB per gyro LSB on a frame on schedule */
+    uint8_t wall_on;       /* WALL_GAIN > 0 */
+    float wall_gain, wall_gate;
+    float wall_m_per_mm;   /* RANGE_SCALE * 0.001: a range_mm as metres */
+    int16_t wall_inc_lsb;  /* WALL_INC as heading LSB (2 pi / 65536 rad) */
+    float wall[4];         /* the known walls by the quadrant of their normal: XMAX, YMAX, XMIN, YMIN */
 };
 
 enum ParamResult { PARAM_OK = 0, PARAM_UNKNOWN = 1, PARAM_OUT_OF_RANGE = 2, PARAM_NOT_INTEGER = 3 };

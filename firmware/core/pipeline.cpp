@@ -43,6 +43,7 @@ uint8_t pipeline_step(Pipeline &pl, const Model &m, const StepInput &in, float t
     ControlInput ci;
     float sn, cs;
     estimator_update(pl.est, in.sensors, in.time_us, m, &sn, &cs);
+    estimator_walls(pl.est, pl.ranges, m, sn, cs);
     control_heading(ci, sn, cs);
     const float p[3] = {pl.est.x.hi, pl.est.y.hi, pl.est.theta};
     ci.p = p;

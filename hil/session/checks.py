@@ -107,12 +107,12 @@ def profile(name, robot_toml) -> None:
         profile_params(name, robot_toml)
 
 
-def profile_params(name, robot_toml) -> dict:
+def profile_params(name, robot_toml, scenario=None) -> dict:
     """The parameters the plant profile sets on the board (plant.world.profile_params), as a ConfigError."""
     from plant.errors import PlantError
     from plant.world import profile_params as params_of
 
     try:
-        return params_of(name, str(robot_toml) if robot_toml is not None else None)
+        return params_of(name, str(robot_toml) if robot_toml is not None else None, scenario)
     except PlantError as exc:
         raise ConfigError(str(exc).split(";")[0], "fix the file (see plant/README.md 'Robot profile')") from None

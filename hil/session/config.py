@@ -99,7 +99,7 @@ class SessionConfig:
         """The parameters a session sets on the board (the rest keep their defaults)."""
         values = {"CTRL_MODE": CONTROLLERS[self.controller], "CTRL_RATE": self.rate_hz}
         # the robot profile: the gearmotor's encoder counts and Lambda_hat's projection (an explicit --param wins)
-        values.update(checks.profile_params(self.profile, self.robot_toml))
+        values.update(checks.profile_params(self.profile, self.robot_toml, self.scenario))
         values.update(self.params)
         return values
 

@@ -122,7 +122,10 @@ class Pipeline:
             if rebase:
                 self.est = estimator.rebaseline(self.est)
         before = self.est
-        self.est = est = estimator.update(before, frame, p)
+        est = estimator.update(before, frame, p)
+        if self.range_mm is not None:
+            est = estimator.walls(est, self.range_mm, self.range_time_us, p)
+        self.est = est
         pos = est.pos
         vr = frame["desired_vel"]
         ctl = controller.tau_bar(pos, est.vel, frame["desired_pos"], vr, frame["desired_acc"], self.lambda_hat, p, est.dt)
