@@ -163,6 +163,20 @@ class EncoderParams:
 
 
 @dataclass(frozen=True)
+class TrajectoryLimits:
+    """The fastest desired motion this robot follows: each scenario's speeds are capped at these."""
+
+    cruise_speed: float
+    accel_limit: float
+    yaw_rate: float
+    yaw_accel: float
+
+    def caps(self) -> dict:
+        """The limits by Scenario field name."""
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
 class RobotProfile:
     """Every model of the robot profile."""
 
@@ -175,6 +189,7 @@ class RobotProfile:
     imu: ImuParams
     ranger: RangerParams
     encoder: EncoderParams
+    trajectory: TrajectoryLimits
 
     @property
     def cpr(self) -> float:
@@ -188,7 +203,8 @@ class RobotProfile:
 
 _SECTIONS = {"motor": MotorParams, "driver": DriverParams, "battery": BatteryParams,
              "wheel_friction": WheelFrictionParams, "traction": TractionParams, "physics": PhysicsParams,
-             "imu": ImuParams, "ranger": RangerParams, "encoder": EncoderParams}
+             "imu": ImuParams, "ranger": RangerParams, "encoder": EncoderParams,
+             "trajectory": TrajectoryLimits}
 
 
 def load_robot(path: Optional[Path] = None) -> RobotProfile:
@@ -213,6 +229,9 @@ def load_robot(path: Optional[Path] = None) -> RobotProfile:
             raise ConfigError(f"{p} [{name}]: {what}; see plant/README.md 'Robot profile'")
         out[name] = cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()})
     prof = RobotProfile(**out)
+    for name, v in prof.trajectory.caps().items():
+        if not (isinstance(v, (int, float)) and v > 0.0):
+            raise ConfigError(f"{p} [trajectory] {name}={v!r} must be > 0")
     if prof.ranger.fire_mode not in ("sequential", "together"):
         raise ConfigError(f"{p} [ranger] fire_mode={prof.ranger.fire_mode!r}; use sequential or together")
     return prof

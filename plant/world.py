@@ -84,6 +84,17 @@ def profile_params(profile: str, robot_toml: Optional[str] = None, scenario: Opt
     return out
 
 
+def profile_scenario(config: WorldConfig, prof=None) -> Scenario:
+    """The scenario as this profile runs it: the robot profile caps its speeds at what the robot can follow
+    (plant/robot.toml [trajectory]); an explicit scenario override (e.g. --cruise) wins."""
+    base = make_scenario(config.scenario, **config.scenario_overrides)
+    if config.profile != "robot":
+        return base
+    prof = prof if prof is not None else profile_models(config.profile, config.robot_toml)
+    caps = {k: min(getattr(base, k), v) for k, v in prof.trajectory.caps().items() if k not in config.scenario_overrides}
+    return make_scenario(config.scenario, **{**config.scenario_overrides, **caps})
+
+
 def effective_cpr(config: WorldConfig) -> float:
     """The encoder counts per revolution the world's encoders give (the robot profile's gearmotor encoder)."""
     return profile_models(config.profile, config.robot_toml).cpr if config.profile == "robot" else config.cpr
@@ -98,7 +109,7 @@ class World:
         self.constants = constants or HilConstants.from_toml()
         self.profile = profile_models(config.profile, config.robot_toml)       # None for paper
         self.cpr = self.profile.cpr if self.profile is not None else config.cpr
-        self.scenario: Scenario = make_scenario(config.scenario, **config.scenario_overrides)
+        self.scenario: Scenario = profile_scenario(config, self.profile)
         self.trajectory = self.scenario.trajectory()
         self.dt = 1.0 / config.control_rate_hz
         self.n_sub = int(round(config.physics_rate_hz / config.control_rate_hz))

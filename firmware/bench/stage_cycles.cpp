@@ -90,6 +90,40 @@ int main(void)
     t0 = board_cycles();
     mh_sincos_heading((int16_t)(in.sensors.heading + 20000), &s, &c);
     put_line("sincos_heading", board_cycles() - t0);
+    /* sensor fusion as the robot profile sets it (params.toml [profiles.robot]): the heading filter in
+     * estimator_update, and estimator_walls taking one ranger reading against a wall (PIPELINE.md 1.7, 1.8) */
+    params_set(params, P_HEAD_TAU, 0.5f);
+    params_set(params, P_HEAD_LATENCY, 0.02f);
+    params_set(params, P_WALL_GAIN, 0.05f);
+    params_set(params, P_WALL_INC, 0.3f); /* the heading here is 11 deg: a beam within 0.3 rad of a wall */
+    model_from_params(params, model);
+    in.time_us += 10000UL;
+    in.sensors.heading += 3;
+    estimator_update(pl.est, in.sensors, in.time_us, model, &s, &c);
+    in.time_us += 10000UL;
+    in.sensors.heading += 3;
+    t0 = board_cycles();
+    estimator_update(pl.est, in.sensors, in.time_us, model, &s, &c);
+    put_line("estimator_update_fused", board_cycles() - t0);
+    params_set(params, P_HEAD_TAU, 0.0f); /* the same step with the filter off, side by side */
+    params_set(params, P_HEAD_LATENCY, 0.0f);
+    model_from_params(params, model);
+    EstimatorState again = pl.est;
+    in.sensors.heading += 3;
+    in.time_us += 10000UL;
+    t0 = board_cycles();
+    estimator_update(again, in.sensors, in.time_us, model, &s, &c);
+    put_line("estimator_update_unfused", board_cycles() - t0);
+    const uint16_t mm[MH_RANGER_COUNT] = {3600, 1000, 3810, 3790, 1190, 1210};
+    ranges_store(pl.ranges, in.time_us, mm);
+    t0 = board_cycles();
+    estimator_walls(pl.est, pl.ranges, model, s, c);
+    put_line("estimator_walls", board_cycles() - t0);
+    const uint16_t none[MH_RANGER_COUNT] = {65535, 65535, 65535, 65535, 65535, 65535};
+    ranges_store(pl.ranges, in.time_us + 1, none);
+    t0 = board_cycles();
+    estimator_walls(pl.est, pl.ranges, model, s, c);
+    put_line("estimator_walls_no_echo", board_cycles() - t0);
     /* single float operations on operands read from volatiles (minus "empty", the timer read) */
     volatile float a = 0.3f, b = 0.7f, big = 3.1f, tiny = 1.3e-6f, near = 0.29999f;
     t0 = board_cycles();

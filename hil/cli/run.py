@@ -26,8 +26,20 @@ def positive_float(text: str) -> float:
     return value
 
 
-def add_session_arguments(p: argparse.ArgumentParser) -> None:
-    """The options every session-running command shares (run, golden, bench)."""
+PROFILE_HELP = {
+    "robot": "plant profile: robot (Table 6's motors, drivers, battery, slipping wheels and parts' sensors; the "
+             "board gets the robot's settings of params.toml [profiles.robot]: encoder counts, anti-windup, sensor "
+             "fusion, friction compensation, gain; the trajectories are capped at the 0.3 m/s it can follow) or "
+             "paper (the ideal robot of the paper's simulations) (default robot)",
+    "paper": "plant profile: paper (the ideal robot of the paper) or robot (Table 6's motors, drivers, battery, "
+             "slipping wheels and parts' sensors, with the board settings of params.toml [profiles.robot]) "
+             "(default paper)",
+}
+
+
+def add_session_arguments(p: argparse.ArgumentParser, default_profile: str = "paper") -> None:
+    """The options every session-running command shares (run, golden, bench); `hil run` defaults to the robot
+    profile, golden and bench to the paper profile their references were made with."""
     p.add_argument("--target", default="sim",
                    help="sim (AVR build under simavr), host (host build on a pty), or a port: /dev/ttyACM0, "
                         "/dev/pts/N, rfc2217://host:port, socket://host:port (default: sim)")
@@ -41,10 +53,7 @@ def add_session_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=positive_float, default=None,
                    help="simulated seconds (default: the whole trajectory)")
     p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--profile", default="paper", choices=("paper", "robot"),
-                   help="plant profile: paper (the ideal robot of the paper) or robot (Table 6's motors, "
-                        "drivers, battery, slipping wheels and parts' sensors; sets ENC_CPR to its encoders) "
-                        "(default paper)")
+    p.add_argument("--profile", default=default_profile, choices=("paper", "robot"), help=PROFILE_HELP[default_profile])
     p.add_argument("--robot-toml", type=Path, default=None, metavar="FILE",
                    help="the robot profile's parameters (default plant/robot.toml; copy it to change values)")
     p.add_argument("--param", action="append", metavar="NAME=VALUE",
@@ -108,7 +117,7 @@ def config_from_args(args) -> SessionConfig:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_session_arguments(p)
+    add_session_arguments(p, default_profile="robot")
     p.add_argument("--record", type=Path, default=None, metavar="FILE.mcap", help="record every exchange to MCAP")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an existing --record file once the session has run to a verdict (exit 0 or 1); "

@@ -38,7 +38,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--variation", default="const", help=f"one of {', '.join(VARIATIONS)} (default const)")
     parser.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the trajectory's length)")
     parser.add_argument("--cruise", type=float, default=None, metavar="M/S",
-                        help="cruise speed of the trajectory (default: the scenario's, 0.5 m/s; field 0.3)")
+                        help="cruise speed of the trajectory (default: the scenario's, 0.5 m/s, field 0.3; the robot "
+                             "profile caps it at the 0.3 m/s its motors can follow, plant/robot.toml [trajectory])")
     parser.add_argument("--seed", type=int, default=0, help="seed of the sensor noise and parameter variation")
     parser.add_argument("--physics-rate", type=float, default=200.0, help="RK4 rate in Hz (multiple of 100)")
     parser.add_argument("--no-noise", action="store_true", help="turn all sensor noise off")
@@ -46,6 +47,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override a params.toml parameter, e.g. --param BETA=0.4 (repeatable)")
     parser.add_argument("--json", action="store_true", help="print metrics as JSON")
     parser.add_argument("--plot", metavar="DIR", default=None, help="write the comparison figures (PNG) to DIR")
+    parser.add_argument("--table", action="store_true",
+                        help="print the profile's results table (markdown): every scenario, H2 and AH2, uncertainty "
+                             "0 and 20 %%, whole trajectories (other run options are ignored but --seed, --robot-toml)")
+    parser.add_argument("--jobs", type=int, default=1, metavar="N", help="with --table: runs in parallel (default 1)")
 
 
 def _controllers(name: str) -> list[str]:
@@ -72,6 +77,17 @@ def _overrides(items: list[str]) -> dict[str, float]:
 def run(args: argparse.Namespace) -> int:
     """Run the simulation(s) of the parsed arguments; 0 on success, 2 on an argument error."""
     from plant.sim import run_closed_loop
+    if args.table:
+        if args.jobs < 1:
+            print(f"hil sim: error: --jobs {args.jobs} must be >= 1", file=sys.stderr)
+            return 2
+        from .sim_table import table
+        try:
+            print(table(args.profile, args.seed, args.robot_toml, args.jobs))
+        except PlantError as exc:
+            print(f"hil sim: error: {exc}", file=sys.stderr)
+            return 2
+        return 0
     try:
         if args.scenario not in NAMES:
             raise _ArgError(f"--scenario {args.scenario!r} unknown; use one of {', '.join(NAMES)}")

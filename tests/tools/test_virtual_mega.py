@@ -216,7 +216,7 @@ def test_hil_flash_programs_the_whole_firmware_and_it_runs(make_board, tmp_path)
     again = VirtualBoard(VirtualBoardConfig(flash=board.cfg.flash, registry=board.registry,
                                             log=tmp_path / "board.log")).start()
     try:
-        r = hil("run", "--target", again.port, "--duration", "1", "--quiet", "--json")
+        r = hil("run", "--profile", "paper", "--target", again.port, "--duration", "1", "--quiet", "--json")
     finally:
         again.stop()
     assert r.returncode == 0, r.stderr
@@ -230,7 +230,7 @@ def session_figures(stdout: str) -> dict:
 def test_realtime_session_over_the_pty_after_the_boot_delay(make_board, tmp_path):
     board = make_board()
     rec = tmp_path / "vmega.mcap"
-    r = hil("run", "--target", board.port, "--duration", "1.5", "--quiet", "--json", "--record", str(rec))
+    r = hil("run", "--profile", "paper", "--target", board.port, "--duration", "1.5", "--quiet", "--json", "--record", str(rec))
     assert r.returncode == 0, r.stderr
     out = session_figures(r.stdout)
     assert out["ok"] and out["board"] == "avr" and out["steps"] == 150
@@ -262,7 +262,7 @@ def test_session_over_the_rfc2217_front_resets_with_the_rigs_dtr_pulse(make_boar
 
 def run_in_background(board, tmp_path, name):
     rec = tmp_path / f"{name}.mcap"
-    proc = subprocess.Popen([sys.executable, "-m", "hil", "run", "--target", board.port, "--duration", "30",
+    proc = subprocess.Popen([sys.executable, "-m", "hil", "run", "--profile", "paper", "--target", board.port, "--duration", "30",
                              "--quiet", "--record", str(rec)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, cwd=ROOT)
     board.wait_status(lambda s: s["rx_bytes"] > 2000, timeout_s=30)    # in the control loop

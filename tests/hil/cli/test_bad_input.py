@@ -50,7 +50,7 @@ def files(tmp_path_factory):
     subprocess.run(["avr-gcc", "-mmcu=atmega328p", "-Os", "-o", str(d / "m328.elf"), str(src)], check=True,
                    capture_output=True, timeout=60)
     rec = d / "good.mcap"
-    done = hil("run", "--target", "sim", "--duration", "0.5", "--quiet", "--record", str(rec))
+    done = hil("run", "--profile", "paper", "--target", "sim", "--duration", "0.5", "--quiet", "--record", str(rec))
     assert done.returncode == 0, done.stderr
     data = rec.read_bytes()
     (d / "cut.mcap").write_bytes(data[: len(data) // 2])

@@ -142,7 +142,7 @@ def test_rig_side_faults_keep_tracking_within_twice_clean(tmp_path, avr_elf):
 
 def test_reset_is_detected_and_ends_the_session_cleanly(tmp_path, avr_elf):
     rec = tmp_path / "reset.mcap"
-    done = subprocess.run([sys.executable, "-m", "hil", "run", "--target", "sim", "--duration", "4", "--quiet",
+    done = subprocess.run([sys.executable, "-m", "hil", "run", "--profile", "paper", "--target", "sim", "--duration", "4", "--quiet",
                            "--fault", "reset@2s", "--record", str(rec)],
                           cwd=ROOT, capture_output=True, text=True, timeout=60)
     err = done.stderr.strip().splitlines()

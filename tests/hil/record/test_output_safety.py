@@ -49,7 +49,7 @@ def one_line(done, code=2):
 def good(tmp_path_factory, avr_elf):
     """A real 0.3 s sim recording, made once."""
     path = tmp_path_factory.mktemp("good") / "good.mcap"
-    done = hil("run", "--target", "sim", "--duration", "0.3", "--quiet", "--record", path)
+    done = hil("run", "--profile", "paper", "--target", "sim", "--duration", "0.3", "--quiet", "--record", path)
     assert done.returncode == 0, done.stderr
     return path
 
@@ -83,7 +83,7 @@ def test_a_failing_run_never_replaces_the_existing_recording(name, existing, tmp
     extra, words, kept = FAILING_RUNS[name]
     echo = ROOT / "build" / "tools" / "testfw_echo.elf"
     extra = [a.format(echo=echo, key=key) for a in extra]
-    done = hil("run", *extra, "--duration", "0.3", "--quiet", "--record", x, "--overwrite")
+    done = hil("run", "--profile", "paper", *extra, "--duration", "0.3", "--quiet", "--record", x, "--overwrite")
     line = one_line(done)
     for w in words:
         assert w in line, line
@@ -98,14 +98,14 @@ def test_a_failing_run_never_replaces_the_existing_recording(name, existing, tmp
 
 def test_an_existing_recording_is_refused_without_overwrite(existing):
     x, before = existing
-    line = one_line(hil("run", "--target", "sim", "--duration", "0.3", "--quiet", "--record", x))
+    line = one_line(hil("run", "--profile", "paper", "--target", "sim", "--duration", "0.3", "--quiet", "--record", x))
     assert f"{x} already exists" in line and "--overwrite" in line
     assert x.read_bytes() == before and not partials_of(x)
 
 
 def test_a_good_run_with_overwrite_replaces_it_and_leaves_no_partial(existing):
     x, before = existing
-    done = hil("run", "--target", "sim", "--duration", "0.2", "--quiet", "--record", x, "--overwrite")
+    done = hil("run", "--profile", "paper", "--target", "sim", "--duration", "0.2", "--quiet", "--record", x, "--overwrite")
     assert done.returncode == 0, done.stderr
     assert x.read_bytes() != before and not open_recording(x).truncated
     assert not partials_of(x)
@@ -114,7 +114,7 @@ def test_a_good_run_with_overwrite_replaces_it_and_leaves_no_partial(existing):
 def test_a_session_that_runs_to_a_failing_verdict_takes_the_name(existing):
     # exit 1 (the firmware reset mid-session): a complete recording, the evidence, not a stub
     x, before = existing
-    done = hil("run", "--target", "sim", "--duration", "0.6", "--quiet", "--fault", "reset@0.3s",
+    done = hil("run", "--profile", "paper", "--target", "sim", "--duration", "0.6", "--quiet", "--fault", "reset@0.3s",
                "--record", x, "--overwrite")
     assert done.returncode == 1 and "reset" in done.stderr, done.stderr
     rec = open_recording(x)
@@ -126,7 +126,7 @@ def test_the_firmware_is_never_the_recording(tmp_path, avr_elf):
     elf = tmp_path / "fw.elf"
     elf.write_bytes(avr_elf.read_bytes())
     before = elf.read_bytes()
-    line = one_line(hil("run", "--target", "sim", "--firmware", elf, "--duration", "0.2", "--quiet",
+    line = one_line(hil("run", "--profile", "paper", "--target", "sim", "--firmware", elf, "--duration", "0.2", "--quiet",
                         "--record", tmp_path / "." / "fw.elf", "--overwrite"))
     assert "same file as the input" in line and elf.read_bytes() == before
 
@@ -171,7 +171,7 @@ def test_replay_and_recover_refuse_an_existing_output_without_overwrite(existing
 
 def test_a_killed_session_leaves_a_partial_that_info_and_recover_find(tmp_path, avr_elf):
     x = tmp_path / "killed.mcap"
-    child = subprocess.Popen([PY, "-m", "hil", "run", "--target", "sim", "--quiet", "--record", str(x)],
+    child = subprocess.Popen([PY, "-m", "hil", "run", "--profile", "paper", "--target", "sim", "--quiet", "--record", str(x)],
                              cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     partial = partial_name(x)
     try:

@@ -31,7 +31,7 @@ CASES = {
     "baud-zero": (["--baud", "0"], {"baud": 0}, ["--baud 0"]),
     "ctrl-rate-against-rate": (["--param", "CTRL_RATE=50", "--rate", "100"], {"params": {"CTRL_RATE": 50.0}},
                                ["CTRL_RATE=50", "--rate 100", "--rate 50"]),
-    "robot-toml-with-paper": (["--robot-toml", str(ROOT / "plant" / "robot.toml")],
+    "robot-toml-with-paper": (["--profile", "paper", "--robot-toml", str(ROOT / "plant" / "robot.toml")],
                               {"robot_toml": ROOT / "plant" / "robot.toml"}, ["--robot-toml", "--profile robot"]),
     "robot-toml-missing": (["--profile", "robot", "--robot-toml", str(ROOT / "no-such.toml")],
                            {"profile": "robot", "robot_toml": ROOT / "no-such.toml"}, ["robot profile file", "not found"]),

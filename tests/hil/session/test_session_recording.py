@@ -69,7 +69,7 @@ def test_without_the_float64_twin_nothing_is_computed_or_recorded(tmp_path, avr_
     from conftest import ROOT
 
     rec = tmp_path / "notwin.mcap"
-    done = subprocess.run([sys.executable, "-m", "hil", "run", "--quiet", "--duration", "0.5", "--no-float64-twin",
+    done = subprocess.run([sys.executable, "-m", "hil", "run", "--profile", "paper", "--quiet", "--duration", "0.5", "--no-float64-twin",
                            "--record", str(rec)], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     r = open_recording(rec)

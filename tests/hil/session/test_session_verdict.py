@@ -27,7 +27,7 @@ def session(**kw):
 
 
 def hil_run(*args):
-    return subprocess.run([sys.executable, "-m", "hil", "run", "--quiet", *args], cwd=ROOT,
+    return subprocess.run([sys.executable, "-m", "hil", "run", "--profile", "paper", "--quiet", *args], cwd=ROOT,
                           capture_output=True, text=True, timeout=120)
 
 
