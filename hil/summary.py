@@ -102,6 +102,8 @@ def session_rows(flat: dict) -> list[tuple[str, object, str]]:
         ("max position error", f.get("max_position_error_m"), "m"),
         ("final position error", f.get("final_position_error_m"), "m"),
         ("rms heading error", f.get("rms_heading_error_deg"), "deg"),
+        ("rms estimated error (fw est - desired)", f.get("rms_est_error_m"), "m"),
+        ("rms odometry error (fw est - true)", f.get("rms_odometry_error_m"), "m"),
         ("energy (sum tau^2 dt)", f.get("energy_tau2"), "N^2 m^2 s"),
         ("boundary contacts", f.get("boundary_contacts"), ""),
         ("link rig->fw", f"{_fmt(f.get('bytes_per_s_tx'))} B/s, {_fmt(100 * f.get('link_utilization_tx', 0))} %", ""),

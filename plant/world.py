@@ -129,6 +129,7 @@ class World:
         x, y, th = self.trajectory.start_pose
         self._s = (x, y, th, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         self._k = 0
+        self._poses = [(x, y, th)]        # the true pose at each control instant k (pose_at)
         self._torque = (0.0, 0.0, 0.0, 0.0)
         self._params = self.uncertainty.true_params(0.0)
         self._coeffs = plant_coeffs(self._params)
@@ -267,6 +268,7 @@ class World:
         dt = self.dt
         self._s = s
         self._k = kk = self._k + 1
+        self._poses.append((s[0], s[1], s[2]))
         self._energy += (T0 * T0 + T1 * T1 + T2 * T2 + T3 * T3) * dt
         ref = self.trajectory.sample(kk * dt)
         self._ref_cache = (kk, ref)
@@ -301,6 +303,10 @@ class World:
         return False
 
     # ---- read-outs ---------------------------------------------------------------------------
+    def pose_at(self, k: int) -> Optional[tuple]:
+        """The true pose (x, y, theta) at control instant k (time k dt), None if not simulated (yet)."""
+        return self._poses[k] if 0 <= k < len(self._poses) else None
+
     def truth(self) -> dict:
         """True state: t, pose, vel, true params (dict) and wheel rates (rad/s)."""
         s, p = self._s, self._params

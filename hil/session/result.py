@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 
 from ..summary import link_figures, telemetry_freshness, timing_figures
+from .estimate import estimate_figures
 from .verdict import judge
 
 
@@ -66,6 +67,7 @@ def build_result(cfg, *, world, port, steps, agreement, faults, telem_div: int, 
     """The SessionResult of a finished loop, with its verdict (decided in ``verdict.judge``)."""
     ident = identity_figures(port.identity)
     metrics = dict(world.metrics())
+    metrics.update(estimate_figures(port.telemetry, world))
     sim_s = metrics.get("sim_s", world.time_s)
     link = link_figures(port.encoder.counters, port.decoder.counters, port.telemetry,
                         sim_s if not cfg.is_realtime else wall_s, cfg.baud, sim=cfg.kind == "sim")
