@@ -38,8 +38,7 @@ PROFILE_HELP = {
 
 
 def add_session_arguments(p: argparse.ArgumentParser, default_profile: str = "paper") -> None:
-    """The options every session-running command shares (run, golden, bench); `hil run` defaults to the robot
-    profile, golden and bench to the paper profile their references were made with."""
+    """The options of a session-running command; `hil run` passes default_profile="robot" (the robot of Table 6)."""
     p.add_argument("--target", default="sim",
                    help="sim (AVR build under simavr), host (host build on a pty), or a port: /dev/ttyACM0, "
                         "/dev/pts/N, rfc2217://host:port, socket://host:port (default: sim)")

@@ -49,7 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", metavar="DIR", default=None, help="write the comparison figures (PNG) to DIR")
     parser.add_argument("--table", action="store_true",
                         help="print the profile's results table (markdown): every scenario, H2 and AH2, uncertainty "
-                             "0 and 20 %%, whole trajectories (other run options are ignored but --seed, --robot-toml)")
+                             "0 and 20 %%, whole trajectories (other run options are ignored but --seed, --robot-toml, --duration)")
     parser.add_argument("--jobs", type=int, default=1, metavar="N", help="with --table: runs in parallel (default 1)")
 
 
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
             return 2
         from .sim_table import table
         try:
-            print(table(args.profile, args.seed, args.robot_toml, args.jobs))
+            print(table(args.profile, args.seed, args.robot_toml, args.jobs, duration_s=args.duration))
         except PlantError as exc:
             print(f"hil sim: error: {exc}", file=sys.stderr)
             return 2

@@ -13,13 +13,15 @@ from plant.world import WorldConfig
 UNCERTAINTIES = (0.0, 0.2)
 CONTROLLERS = ("h2", "ah2")
 # (header, unit) of each column after the configuration's own
-COLUMNS = (("RMS err", "m"), ("max err", "m"), ("final err", "m"), ("RMS est err", "m"), ("RMS odo err", "m"),
+COLUMNS = (("RMS err", "mm"), ("max err", "mm"), ("final err", "mm"), ("RMS est err", "mm"), ("RMS odo err", "mm"),
            ("RMS heading err", "deg"), ("energy", "N^2 m^2 s"), ("electrical", "J"), ("saturated", "s"), ("slip", "m"))
 
 
-def configs(profile: str, seed: int, robot_toml: Optional[str] = None, scenarios: Sequence[str] = NAMES) -> list:
-    """The WorldConfigs of one table, in row order."""
-    return [WorldConfig(scenario=s, controller=c, uncertainty=u, seed=seed, profile=profile, robot_toml=robot_toml)
+def configs(profile: str, seed: int, robot_toml: Optional[str] = None, scenarios: Sequence[str] = NAMES,
+            duration_s: Optional[float] = None) -> list:
+    """The WorldConfigs of one table, in row order (whole trajectories unless duration_s)."""
+    return [WorldConfig(scenario=s, controller=c, uncertainty=u, seed=seed, profile=profile, robot_toml=robot_toml,
+                        duration_s=duration_s)
             for s in scenarios for c in CONTROLLERS for u in UNCERTAINTIES]
 
 
@@ -36,12 +38,13 @@ def row_figures(cfg: WorldConfig, params: Optional[ControllerParams] = None) -> 
     return m
 
 
-def _cell(v, digits: int = 3) -> str:
+def _cell(v) -> str:
+    """Three significant digits (whole numbers from 1000 on); '-' for a figure the profile does not have."""
     if v is None:
         return "-"
-    if isinstance(v, float) and not math.isfinite(v):
+    if not math.isfinite(v):
         return str(v)
-    return f"{v:.{digits}f}" if abs(v) < 1000 else f"{v:.0f}"
+    return f"{v:.0f}" if abs(v) >= 1000 else f"{v:.3g}"
 
 
 def format_rows(cfgs: Sequence[WorldConfig], figures: Sequence[dict]) -> str:
@@ -49,23 +52,25 @@ def format_rows(cfgs: Sequence[WorldConfig], figures: Sequence[dict]) -> str:
     head = "| scenario | ctrl | unc. | " + " | ".join(f"{h} ({u})" for h, u in COLUMNS) + " |"
     lines = [head, "|" + "---|" * (3 + len(COLUMNS))]
     for cfg, m in zip(cfgs, figures):
-        vals = (m["rms_position_error_m"], m["max_position_error_m"], m["final_position_error_m"], m["rms_est_error_m"],
-                m["rms_odometry_error_m"], m["rms_heading_error_deg"], m["energy_tau2"], m.get("electrical_energy_j"),
-                m["saturated_s"], m.get("slip_m"))
+        mm = [1000.0 * m[k] for k in ("rms_position_error_m", "max_position_error_m", "final_position_error_m",
+                                        "rms_est_error_m", "rms_odometry_error_m")]
+        vals = (*mm, m["rms_heading_error_deg"], m["energy_tau2"], m.get("electrical_energy_j"), m["saturated_s"],
+                m.get("slip_m"))
         lines.append(f"| {cfg.scenario} | {cfg.controller.upper()} | {cfg.uncertainty:.0%} | "
-                     + " | ".join(_cell(v, 2 if i in (5, 6, 7, 8) else 3) for i, v in enumerate(vals)) + " |")
+                     + " | ".join(_cell(v) for v in vals) + " |")
     return "\n".join(lines)
 
 
 def table(profile: str, seed: int = 0, robot_toml: Optional[str] = None, jobs: int = 1,
-          scenarios: Sequence[str] = NAMES) -> str:
+          scenarios: Sequence[str] = NAMES, duration_s: Optional[float] = None) -> str:
     """Run the table's configurations (on `jobs` processes) and return it as markdown, with a title line."""
-    cfgs = configs(profile, seed, robot_toml, scenarios)
+    cfgs = configs(profile, seed, robot_toml, scenarios, duration_s)
     if jobs > 1:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             figures = list(pool.map(row_figures, cfgs))
     else:
         figures = [row_figures(c) for c in cfgs]
-    title = (f"Profile {profile}, seed {seed}, whole trajectories, the float64 reference in the loop "
-             f"(`hil sim --table --profile {profile} --seed {seed}`):")
+    span = "whole trajectories" if duration_s is None else f"the first {duration_s:g} s"
+    cmd = f"hil sim --table --profile {profile} --seed {seed}" + ("" if duration_s is None else f" --duration {duration_s:g}")
+    title = f"Profile {profile}, seed {seed}, {span}, the float64 reference in the loop (`{cmd}`):"
     return title + "\n\n" + format_rows(cfgs, figures)

@@ -21,6 +21,12 @@ def test_robot_profile_session_sets_encoder_cpr_and_records_profile(tmp_path, ho
     meta = rec.metadata
     assert meta["hil.session"]["profile"] == "robot"
     assert float(meta["hil.params"]["ENC_CPR"]) == 3960.0                 # 11 ppr x 4 x 1:90
+    assert float(meta["hil.params"]["HEAD_TAU"]) == 0.5                   # the heading filter is on (rect: no walls)
+    assert float(meta["hil.params"]["WALL_GAIN"]) == 0.0
+    flat = res.flat()
+    # the firmware's own view: its estimate against the desired and against the true pose
+    assert 0.0 < flat["rms_odometry_error_m"] < 0.01 and 0.0 < flat["rms_est_error_m"] < 0.1
+    assert flat["est_samples"] >= 20                              # one HIL_TELEMETRY per 10 steps
     assert res.reference["ref_torque_max_abs_err"] < 1e-3
     # the board commands duties (it is told the battery) and the plant applied them; the float64 twin agrees
     fw = {p["time_us"]: p["duty"] for _, _, _, p in rec.iter_messages(["/mavlink/rx/HIL_ACTUATOR"])}
@@ -68,3 +74,23 @@ def test_robot_profile_in_the_loop_under_simavr(tmp_path, avr_elf):
     assert len(common) >= 199 and sum(any(fw[t]) for t in common) > 150
     assert max(abs(a - b) for t in common for a, b in zip(fw[t], ref[t])) <= 1
     assert float(rec.metadata["hil.params"]["LAM_PROJECT"]) == 1.0
+
+
+def test_robot_profile_field_session_passes_the_default_verdict_under_simavr(tmp_path, avr_elf):
+    """The AVR build under simavr on the robot profile's field (AH2, 20 %), the default verdict: the heading
+    filter and the wall correction run on the board, and its estimate stays with the float64 twin's."""
+    res = Session(SessionConfig(target="sim", profile="robot", scenario="field", duration_s=15.0, seed=1,
+                                record=tmp_path / "field.mcap")).run()
+    assert res.ok and res.verdict["passed"], res.failure
+    assert res.timing["steps"] == 1500 and res.identity["board"] == "avr"
+    m = res.flat()
+    assert m["rms_position_error_m"] <= 0.10 and m["rms_odometry_error_m"] < 0.05
+    assert res.reference["ref_torque_max_abs_err"] < 1e-3
+    rec = open_recording(res.record)
+    params = rec.metadata["hil.params"]
+    assert float(params["WALL_GAIN"]) == 0.05 and float(params["ARENA_XMAX"]) == 5.0
+    fw = {p["time_us"]: p["est_pos"] for _, _, _, p in rec.iter_messages(["/mavlink/rx/HIL_TELEMETRY"])}
+    ref = {p["time_us"]: p["est_pos"] for _, _, _, p in rec.iter_messages(["/reference/step"])}
+    common = sorted(set(fw) & set(ref))
+    assert len(common) >= 140
+    assert max(abs(a - b) for t in common for a, b in zip(fw[t][:2], ref[t][:2])) < 1e-4
