@@ -5,7 +5,7 @@ SHELL := /bin/bash
 ROOT  := $(CURDIR)
 BUILD := $(ROOT)/build
 PY    := $(ROOT)/.venv/bin/python
-DEMO_ARGS ?= --target sim --scenario rect --controller ah2 --uncertainty 0.2 --variation const
+DEMO_ARGS ?= --profile paper --target sim --scenario rect --controller ah2 --uncertainty 0.2 --variation const
 # the first 120 s of the rect (a first summary within about a minute); make demo-full runs all 544 s
 DEMO_DURATION ?= --duration 120
 PYTEST_ARGS ?=

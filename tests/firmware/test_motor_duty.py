@@ -16,7 +16,7 @@ from plant.wire import HilStatus
 from plant.reference import Pipeline
 from plant.reference.motor import MotorModel, duty_for_torque, model_of
 from plant.sim import controller_params_for
-from plant.world import World, WorldConfig
+from plant.world import World, WorldConfig, profile_params
 
 
 def test_firmware_motor_parameters_are_the_robot_profiles(params):
@@ -81,7 +81,8 @@ def test_pipeline_duties_match_reference_over_robot_run(params):
     core.mh_init()
     cfg = WorldConfig(profile="robot", duration_s=8.0, seed=2)
     p = controller_params_for(cfg, params)
-    for name, value in (("ENC_CPR", p.ENC_CPR), ("CTRL_MODE", p.CTRL_MODE), ("LAM_PROJECT", p.LAM_PROJECT)):
+    # everything the robot profile sets on the board (params.toml [profiles.robot], ENC_CPR), and the controller
+    for name, value in (("CTRL_MODE", p.CTRL_MODE), *profile_params(cfg.profile, scenario=cfg.scenario).items()):
         assert core.mh_set_param(name.encode(), float(value)) == 0
     world = World(cfg, p.constants)
     pipe = Pipeline(p)
