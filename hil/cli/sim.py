@@ -13,11 +13,13 @@ from plant.scenarios import NAMES
 from plant.uncertainty import VARIATIONS
 from plant.world import WorldConfig
 
+# the true errors (true - desired) and the estimate's (estimate - desired: what the controller believes;
+# estimate - true: odometry), for either profile
 JSON_KEYS = ("rms_position_error_m", "max_position_error_m", "rms_heading_error_deg", "energy_tau2",
-             "final_position_error_m", "boundary_contacts", "sim_s", "wall_s")
-# printed in addition for --profile robot (the paper profile's output stays as it was)
-ROBOT_JSON_KEYS = ("profile", "rms_est_error_m", "rms_odometry_error_m", "final_odometry_error_m",
-                   "rms_est_heading_error_deg", "heading_drift_deg", "saturation_s", "current_limit_s", "driver_peak_w", "slip_time_s",
+             "final_position_error_m", "boundary_contacts", "sim_s", "wall_s", "rms_est_error_m",
+             "rms_odometry_error_m", "final_odometry_error_m", "rms_est_heading_error_deg")
+# printed in addition for --profile robot
+ROBOT_JSON_KEYS = ("profile", "heading_drift_deg", "saturation_s", "current_limit_s", "driver_peak_w", "slip_time_s",
                    "slip_m", "electrical_energy_j", "battery_v_final", "battery_soc_used", "encoder_edges_lost",
                    "ranger_timeouts", "lambda_hat_final", "lambda_hat_peak", "lambda_true_final")
 
