@@ -39,39 +39,45 @@ void tau_world(const float pq[2], float tau2, float sin_theta, float cos_theta, 
  * (the body-frame dot product is (P P' + Q Q') / 2). */
 void controller_tau_bar(const ControlInput &in, const float lam[3], const Model &m, ControlOutput &out)
 {
-    float pe[3], ve[3], kpe[3], aref[3];
+    /* straight-line scalars (no arrays, inputs read once): fewer values live in memory across the
+     * float calls; every float operation and its operands as in PIPELINE.md's order */
+    const float *p = in.p, *v = in.v, *pr = in.pr, *vr = in.vr, *ar = in.ar;
     /* x_hi - pr is exact (Sterbenz) when they are close; the low part then keeps the error
      * exact to float32 rounding even 100 m from the origin */
-    pe[0] = (in.p[0] - in.pr[0]) + in.p_lo[0];
-    pe[1] = (in.p[1] - in.pr[1]) + in.p_lo[1];
-    pe[2] = wrap_pi(in.p[2] - in.pr[2]);
-    for (uint8_t i = 0; i < 3; ++i) ve[i] = in.v[i] - in.vr[i];
+    const float pe0 = (p[0] - pr[0]) + in.p_lo[0];
+    const float pe1 = (p[1] - pr[1]) + in.p_lo[1];
+    const float pe2 = wrap_pi(p[2] - pr[2]);
+    const float ve0 = v[0] - vr[0], ve1 = v[1] - vr[1];
+    const float w = v[2], ve2 = w - vr[2];
     /* k pe, k ve, ks s: exponent additions when the gains are powers of two (PD_RATIO = 1
      * and BETA = 0.5 by default), bit-identical to the multiplies */
-    const Gain &kg = m.k_pd_gain;
-    float *s = out.s;
-    for (uint8_t i = 0; i < 3; ++i) {
-        kpe[i] = gain_mul(kg, pe[i]);
-        s[i] = ve[i] + kpe[i];
-        aref[i] = in.ar[i] - gain_mul(kg, ve[i]);
-    }
-    const float wv = in.v[2] * (in.vr[2] - kpe[2]); /* w v_ref2: only v_ref[2] enters Omega */
-    const float a2 = aref[2];
+    const Gain kg = m.k_pd_gain;
+    const float kpe2 = gain_mul(kg, pe2);
+    const float s0 = ve0 + gain_mul(kg, pe0);
+    const float s1 = ve1 + gain_mul(kg, pe1);
+    const float s2 = ve2 + kpe2;
+    const float a0 = ar[0] - gain_mul(kg, ve0);
+    const float a1 = ar[1] - gain_mul(kg, ve1);
+    const float a2 = ar[2] - gain_mul(kg, ve2);
+    out.s[0] = s0;
+    out.s[1] = s1;
+    out.s[2] = s2;
+    const float wv = w * (vr[2] - kpe2); /* w v_ref2: only v_ref[2] enters Omega */
     const float cms = in.cms, spc = in.spc;
-    const float pa = cms * aref[0] + spc * aref[1];
-    const float qa = spc * aref[0] - cms * aref[1];
-    const float ps = cms * s[0] + spc * s[1];
-    const float qs = spc * s[0] - cms * s[1];
-    const Gain &ks = m.k_s_gain;
+    const float pa = cms * a0 + spc * a1;
+    const float qa = spc * a0 - cms * a1;
+    const float ps = cms * s0 + spc * s1;
+    const float qs = spc * s0 - cms * s1;
+    const Gain ks = m.k_s_gain;
     const float m_lin = m.m0 + lam[0];
     const float lam1 = lam[1];
     out.tau_pq[0] = (m_lin * pa - f_mul_pow2(lam1 * wv, 1, 2.0f)) - gain_mul(ks, ps);
     out.tau_pq[1] = (m_lin * qa - f_mul_pow2(lam1 * a2, 1, 2.0f)) - gain_mul(ks, qs);
-    out.tau2 = ((m.j0 + lam[2]) * a2 - qa * lam1) - gain_mul(ks, s[2]);
+    out.tau2 = ((m.j0 + lam[2]) * a2 - qa * lam1) - gain_mul(ks, s2);
     if (!m.adaptive) return;
-    out.grad[0] = aref[0] * s[0] + aref[1] * s[1];
-    out.grad[1] = -(wv * ps + a2 * qs) - qa * s[2];
-    out.grad[2] = a2 * s[2];
+    out.grad[0] = a0 * s0 + a1 * s1;
+    out.grad[1] = -(wv * ps + a2 * qs) - qa * s2;
+    out.grad[2] = a2 * s2;
 }
 
 void controller_adapt(AdaptState &a, const float grad[3], const Model &m, float dt, uint8_t dt_nominal)

@@ -87,26 +87,31 @@ static inline void lazy_fold(LazySum &k)
     k.hi = t;
 }
 
-/** x * 2^e, exact, by adding e to the exponent field (~15 AVR cycles against ~200 for a float
+/** The top two bytes of a float's bits without the sign: the exponent field times 128 plus the top
+ *  7 mantissa bits (a range of exponents is a range of this value). */
+static inline uint16_t f_top_abs(uint32_t u) { return (uint16_t)(u >> 16) & 0x7FFFU; }
+
+/** x * 2^e, exact, by adding e to the exponent field (~15 AVR cycles against ~110 for a float
  *  multiply); zero, subnormal, inf/NaN and an exponent leaving the normal range go through
  *  x * factor (factor == 2^e), so the result always equals x * factor. */
 static inline float f_mul_pow2(float x, int8_t e, float factor)
 {
-    uint16_t hi; /* sign, exponent and the top 7 mantissa bits (little-endian: bytes 2..3) */
-    memcpy(&hi, reinterpret_cast<const uint8_t *>(&x) + 2, sizeof hi);
-    const uint8_t ex = (uint8_t)(hi >> 7);
-    const int16_t ne = (int16_t)ex + e;
-    if (ex == 0 || ex == 0xFF || ne <= 0 || ne >= 0xFF) return x * factor;
-    hi = (uint16_t)(hi + (uint16_t)((int16_t)e * 128)); /* e << 7 without shifting a negative */
-    memcpy(reinterpret_cast<uint8_t *>(&x) + 2, &hi, sizeof hi);
-    return x;
+    const uint32_t u = f_bits(x);
+    /* exponent field ex in [1, 254] with ex + e in [1, 254] */
+    const uint16_t lo = (uint16_t)((e < 0 ? 1 - e : 1) * 128), hi = (uint16_t)((e > 0 ? 254 - e : 254) * 128 + 127);
+    if ((uint16_t)(f_top_abs(u) - lo) > (uint16_t)(hi - lo)) return x * factor;
+    return f_from_bits(u + ((uint32_t)(uint16_t)((int16_t)e * 128) << 16)); /* e << 23, two's complement */
 }
 
-/** A run-time gain: multiplying by it takes the exponent path when it is a power of two. */
+/** A run-time gain: multiplying by it takes the exponent path when it is a power of two, with the
+ *  range test and the exponent change solved when the gain is set (the step does a subtract, a
+ *  compare and an add on the bits). */
 struct Gain {
     float factor;
-    int8_t exp;     /* factor == 2^exp when pow2 */
-    uint8_t pow2;
+    uint32_t add;     /* exp << 23 (two's complement): added to x's bits */
+    uint16_t top_lo;  /* f_top_abs(x) of the x that may take the exponent path: top_lo .. top_lo + top_span */
+    uint16_t top_span;
+    uint8_t pow2;     /* factor == 2^exp */
 };
 
 /** Gain of value g (checks whether g is an exact power of two). */
@@ -117,12 +122,24 @@ static inline Gain gain_of(float g)
     int e = 0;
     const float mant = frexpf(g, &e); /* g = mant 2^e, mant in [0.5, 1) */
     out.pow2 = (mant == 0.5f && e - 1 >= -100 && e - 1 <= 100) ? 1 : 0;
-    out.exp = out.pow2 ? (int8_t)(e - 1) : 0;
+    const int exp = out.pow2 ? e - 1 : 0;
+    /* normal x whose exponent stays normal: ex in [1, 254] and ex + exp in [1, 254] */
+    const int lo = exp < 0 ? 1 - exp : 1, hi = exp > 0 ? 254 - exp : 254;
+    out.add = (uint32_t)(uint16_t)(exp * 128) << 16;
+    out.top_lo = (uint16_t)(lo * 128);
+    out.top_span = (uint16_t)((hi - lo) * 128 + 127);
     return out;
 }
 
 /** g * x, bit-identical to the float multiply. */
-static inline float gain_mul(const Gain &g, float x) { return g.pow2 ? f_mul_pow2(x, g.exp, g.factor) : g.factor * x; }
+static inline float gain_mul(const Gain &g, float x)
+{
+    if (g.pow2) {
+        const uint32_t u = f_bits(x);
+        if ((uint16_t)(f_top_abs(u) - g.top_lo) <= g.top_span) return f_from_bits(u + g.add);
+    }
+    return g.factor * x;
+}
 
 /** 0.5 x, exact. */
 static inline float f_half(float x) { return f_mul_pow2(x, -1, 0.5f); }
