@@ -141,7 +141,7 @@ static void on_ranges(App &app, const mavlink_message_t &msg)
 {
     mavlink_hil_ranges_t rg;
     mavlink_msg_hil_ranges_decode(&msg, &rg);
-    ranges_store(app.pipeline.ranges, rg.time_us, rg.range_mm);
+    ranges_store(app.pipeline.ranges, rg.time_us, rg.range_mm, app.model);
 }
 
 static void on_sensor_frame(App &app, const mavlink_message_t &msg)

@@ -63,7 +63,7 @@ int mh_set_param(const char *name, float value)
 
 void mh_set_ranges(uint32_t time_us, const uint16_t range_mm[6])
 {
-    ranges_store(core().pipeline.ranges, time_us, range_mm);
+    ranges_store(core().pipeline.ranges, time_us, range_mm, core().model);
 }
 
 void mh_step(uint32_t time_us, const float desired_pos[3], const float desired_vel[3], const float desired_acc[3],
