@@ -3,11 +3,16 @@
  * Voltages are int32 in MOTOR_U = 1/16 mV, so the only float work per wheel is the torque times
  * one constant (R I as a voltage) and its conversion; the division that gives the duty produces
  * just the 8 bits of the count (a restoring division), not a float quotient. A float version of
- * the same equations cost 11,200 cycles for four wheels on the AVR; this one about a third. */
+ * the same equations cost 11,200 cycles for four wheels on the AVR, the first integer one 4,000.
+ * This one computes the same counts for every input with narrower arithmetic where the ranges allow
+ * (16-bit products for the back-EMF, 16 x 32 for the driver's drop, shifts for 510 |u|, an unrolled division
+ * whose quotient bits enter the dividend's low byte) and the per-step constants read once. */
 #include "motor.h"
 #include "mathf.h"
 
-static const int32_t TICKS_MAX = 4000; /* |ticks| per interval taken into account (x MOTOR_KE_Q4_MAX < 2^31) */
+static const int16_t TICKS_MAX = 4000; /* |ticks| per interval taken into account (x MOTOR_KE_Q4_MAX < 2^31) */
+/* the narrow division's range: 2 den 2^8 shifted left once stays below 2^32 */
+static const int32_t DEN_NARROW = 4194304L;
 
 int32_t motor_ke_q4(float dt, uint8_t dt_nominal, const Model &m)
 {
@@ -16,8 +21,8 @@ int32_t motor_ke_q4(float dt, uint8_t dt_nominal, const Model &m)
     return k < (float)MOTOR_KE_Q4_MAX ? (int32_t)k : MOTOR_KE_Q4_MAX;
 }
 
-/** floor(n / d) for n < 256 d: eight steps of a restoring division. */
-static inline uint8_t div_u8(uint32_t n, uint32_t d)
+/** floor(n / d) for n < 256 d: eight steps of a restoring division on 32 bits (any d). */
+static uint8_t div_u8_wide(uint32_t n, uint32_t d)
 {
     uint8_t q = 0;
     uint32_t dd = d << 7;
@@ -30,36 +35,118 @@ static inline uint8_t div_u8(uint32_t n, uint32_t d)
     return q;
 }
 
-int16_t motor_duty(float torque, int32_t ticks, int32_t ke_q4, int32_t v_u, const Model &m)
+/** One step of div_u8_narrow: shift the remainder (above the low byte) and n's next bit up, subtract
+ *  d 2^8 where it fits and put the quotient bit in at the bottom. */
+static inline uint32_t div_step(uint32_t w, uint32_t dd)
+{
+    w <<= 1;
+    if (w >= dd) w = (w - dd) | 1UL;
+    return w;
+}
+
+/** floor(n / d) for n < 256 d and d < 2^23: the same quotient, n shifted left under d 2^8 eight times
+ *  (n's bits leave the low byte as the quotient's bits enter it); unrolled. */
+static inline uint8_t div_u8_narrow(uint32_t n, uint32_t d)
+{
+    const uint32_t dd = d << 8;
+    uint32_t w = div_step(n, dd);
+    w = div_step(w, dd);
+    w = div_step(w, dd);
+    w = div_step(w, dd);
+    w = div_step(w, dd);
+    w = div_step(w, dd);
+    w = div_step(w, dd);
+    w = div_step(w, dd);
+    return (uint8_t)w;
+}
+
+/** The per-step constants of the four wheels (read once). */
+struct MotorStep {
+    float k_drive, k_back;
+    uint32_t ir_lim_bits;
+    int32_t ir_lim, vdrop, v_u;
+    uint32_t rr_q16;
+    uint16_t ke_hi;   /* ke_q4 = 16 ke_hi + ke_lo */
+    uint8_t ke_lo;
+};
+
+static inline MotorStep motor_step(int32_t ke_q4, int32_t v_u, const Model &m)
+{
+    MotorStep s;
+    s.k_drive = m.mot_k_ir_drive;
+    s.k_back = m.mot_k_ir_back;
+    s.ir_lim_bits = f_bits(m.mot_ir_lim_f);
+    s.ir_lim = m.mot_ir_lim;
+    s.vdrop = m.mot_vdrop_u;
+    s.v_u = v_u;
+    s.rr_q16 = m.mot_rr_q16;
+    s.ke_hi = (uint16_t)((uint32_t)ke_q4 >> 4); /* ke_q4 <= MOTOR_KE_Q4_MAX < 2^20 */
+    s.ke_lo = (uint8_t)(ke_q4 & 15);
+    return s;
+}
+
+/** floor(at ke_q4 / 16) and its ceiling, as at ke_hi + at ke_lo / 16 (16 x 16 and 16 x 4 bit products). */
+static inline uint32_t emf_floor(uint16_t at, const MotorStep &k)
+{
+    return (uint32_t)at * k.ke_hi + (uint16_t)((uint16_t)(at * k.ke_lo) >> 4);
+}
+static inline uint32_t emf_ceil(uint16_t at, const MotorStep &k)
+{
+    return (uint32_t)at * k.ke_hi + (uint16_t)((uint16_t)(at * k.ke_lo + 15U) >> 4);
+}
+
+/** (DRV_RDROP / R) |R I| in MOTOR_U: ((air >> 8) rr >> 8) + ((air & 0xFF) rr >> 16), air < 2^21. */
+static inline uint32_t drop_of(uint32_t air, const MotorStep &k)
+{
+    const uint16_t hi = (uint16_t)(air >> 8);
+    const uint8_t lo = (uint8_t)air;
+    return (((uint32_t)hi * k.rr_q16) >> 8) + (((uint32_t)lo * k.rr_q16) >> 16);
+}
+
+/** One wheel (v_u > 0): the count for `torque` at `ticks` per interval. */
+static inline int16_t wheel_duty(float torque, int32_t ticks32, const MotorStep &k)
 {
     const int16_t full = (int16_t)MH_PWM_MAX;
-    if (v_u <= 0) return 0;
-    if (ticks > TICKS_MAX) ticks = TICKS_MAX;
-    else if (ticks < -TICKS_MAX) ticks = -TICKS_MAX;
+    const int16_t ticks = ticks32 > TICKS_MAX ? TICKS_MAX : ticks32 < -TICKS_MAX ? (int16_t)-TICKS_MAX
+                                                                                   : (int16_t)ticks32;
     /* R I: the current is T / (eta Kt) when driving (T and the speed agree in sign, or no speed),
      * T eta / Kt when back-driven; the driver's current limit caps it */
-    const uint8_t driving = ticks == 0 || ((f_bits(torque) >> 31) == (ticks < 0 ? 1UL : 0UL));
-    const float x = torque * (driving ? m.mot_k_ir_drive : m.mot_k_ir_back);
+    const uint8_t t_neg = (uint8_t)(f_bits(torque) >> 24) >> 7;
+    const uint8_t driving = ticks == 0 || t_neg == (ticks < 0 ? 1 : 0);
+    const float x = torque * (driving ? k.k_drive : k.k_back);
     const uint32_t xb = f_bits(x);
     int32_t ir;
-    if ((xb & 0x7FFFFFFFUL) >= f_bits(m.mot_ir_lim_f)) ir = (xb >> 31) ? -m.mot_ir_lim : m.mot_ir_lim;
+    if ((xb & F_ABS) >= k.ir_lim_bits) ir = (xb & F_SIGN) ? -k.ir_lim : k.ir_lim;
     else ir = (int32_t)x;
-    const int32_t u = ir + ((ticks * ke_q4) >> 4); /* + Ke w */
+    /* + Ke w = floor(ticks ke_q4 / 16) */
+    const int32_t u = ticks < 0 ? ir - (int32_t)emf_ceil((uint16_t)-ticks, k) : ir + (int32_t)emf_floor((uint16_t)ticks, k);
     if (u == 0) return 0;
     /* the driver's drop: DRV_VDROP sgn(I) + DRV_RDROP I = DRV_VDROP sgn(I) + (DRV_RDROP / R) R I */
-    const uint32_t air = (uint32_t)(ir < 0 ? -ir : ir);
-    const uint32_t rr = m.mot_rr_q16;
-    int32_t drop = (int32_t)((((air >> 8) * rr) >> 8) + (((air & 0xFFUL) * rr) >> 16));
-    if (ir > 0) drop += m.mot_vdrop_u;
-    else if (ir < 0) drop = -drop - m.mot_vdrop_u;
-    const int32_t den = u > 0 ? v_u - drop : v_u + drop;
+    int32_t den;
+    if (ir > 0) {
+        const int32_t drop = (int32_t)drop_of((uint32_t)ir, k) + k.vdrop;
+        den = u > 0 ? k.v_u - drop : k.v_u + drop;
+    } else if (ir < 0) {
+        const int32_t drop = (int32_t)drop_of((uint32_t)-ir, k) + k.vdrop; /* minus the signed drop */
+        den = u > 0 ? k.v_u + drop : k.v_u - drop;
+    } else {
+        den = k.v_u;
+    }
     if (den <= 0) return u > 0 ? full : (int16_t)-full; /* the driver takes the whole bus */
     const uint32_t au = (uint32_t)(u < 0 ? -u : u);
     if (au >= (uint32_t)den) return u > 0 ? full : (int16_t)-full; /* |d| >= 1: saturated */
     /* floor(255 u / den + 1/2): round half up; for u < 0 that is -ceil(255 |u| / den - 1/2) */
-    const uint32_t n = 2UL * (uint32_t)full * au + (uint32_t)den - (u < 0 ? 1UL : 0UL);
-    const int16_t q = (int16_t)div_u8(n, 2UL * (uint32_t)den);
-    return u > 0 ? q : (int16_t)-q;
+    const uint32_t a2 = au << 1;
+    const uint32_t n = ((a2 << 8) - a2) + (uint32_t)den - (u < 0 ? 1UL : 0UL); /* 510 au + den (- 1) */
+    const uint8_t q = den < DEN_NARROW ? div_u8_narrow(n, 2UL * (uint32_t)den)
+                                       : div_u8_wide(n, 2UL * (uint32_t)den);
+    return u > 0 ? (int16_t)q : (int16_t)-(int16_t)q;
+}
+
+int16_t motor_duty(float torque, int32_t ticks, int32_t ke_q4, int32_t v_u, const Model &m)
+{
+    if (v_u <= 0) return 0;
+    return wheel_duty(torque, ticks, motor_step(ke_q4, v_u, m));
 }
 
 uint8_t motor_duties(const float torque[4], const int32_t ticks[4], float dt, uint8_t dt_nominal,
@@ -70,10 +157,9 @@ uint8_t motor_duties(const float torque[4], const int32_t ticks[4], float dt, ui
         for (uint8_t i = 0; i < 4; ++i) duty[i] = 0;
         return 0;
     }
-    const int32_t v_u = (int32_t)battery_mv * MOTOR_U_PER_MV;
-    const int32_t ke_q4 = motor_ke_q4(dt, dt_nominal, m);
+    const MotorStep k = motor_step(motor_ke_q4(dt, dt_nominal, m), (int32_t)battery_mv * MOTOR_U_PER_MV, m);
     for (uint8_t i = 0; i < 4; ++i) {
-        const int16_t n = motor_duty(torque[i], ticks[i], ke_q4, v_u, m);
+        const int16_t n = wheel_duty(torque[i], ticks[i], k);
         duty[i] = n;
         if (n >= (int16_t)MH_PWM_MAX || n <= -(int16_t)MH_PWM_MAX) saturated = 1;
     }
