@@ -9,7 +9,9 @@ void adapt_reset(AdaptState &a, const Model &m)
 
 void adapt_values(const AdaptState &a, float out[3])
 {
-    for (uint8_t i = 0; i < 3; ++i) out[i] = lazy_value(a.lam[i]);
+    out[0] = lazy_value(a.lam[0]);
+    out[1] = lazy_value(a.lam[1]);
+    out[2] = lazy_value(a.lam[2]);
 }
 
 void control_heading(ControlInput &ci, float sin_theta, float cos_theta)
@@ -83,20 +85,24 @@ void controller_tau_bar(const ControlInput &in, const float lam[3], const Model 
 void controller_adapt(AdaptState &a, const float grad[3], const Model &m, float dt, uint8_t dt_nominal)
 {
     if (!m.adaptive) return;
-    for (uint8_t i = 0; i < 3; ++i) {
-        const float k = dt_nominal ? m.dt_gamma_inv[i] : dt * m.gamma_inv[i];
-        lazy_add(a.lam[i], -k * grad[i]);
+    if (dt_nominal) {
+        lazy_add(a.lam[0], -m.dt_gamma_inv[0] * grad[0]);
+        lazy_add(a.lam[1], -m.dt_gamma_inv[1] * grad[1]);
+        lazy_add(a.lam[2], -m.dt_gamma_inv[2] * grad[2]);
+    } else {
+        for (uint8_t i = 0; i < 3; ++i) lazy_add(a.lam[i], -(dt * m.gamma_inv[i]) * grad[i]);
     }
     /* one component folded per step, on steps 0, 1, 2 of every ADAPT_FOLD_EVERY (so no step pays
      * for all three) */
-    if (a.since_fold < 3) {
+    const uint8_t f = a.since_fold;
+    if (f < 3) {
         /* anti-windup (LAM_PROJECT): the folded component is projected onto its physical bounds */
-        LazySum &l = a.lam[a.since_fold];
+        LazySum &l = a.lam[f];
         lazy_fold(l);
         if (m.lam_project) {
-            if (f_less(l.hi, m.lam_lo[a.since_fold])) lazy_set(l, m.lam_lo[a.since_fold]);
-            else if (f_less(m.lam_hi[a.since_fold], l.hi)) lazy_set(l, m.lam_hi[a.since_fold]);
+            if (f_less(l.hi, m.lam_lo[f])) lazy_set(l, m.lam_lo[f]);
+            else if (f_less(m.lam_hi[f], l.hi)) lazy_set(l, m.lam_hi[f]);
         }
     }
-    if (++a.since_fold >= m.fold_every) a.since_fold = 0;
+    a.since_fold = (uint8_t)(f + 1) >= m.fold_every ? 0 : (uint8_t)(f + 1);
 }

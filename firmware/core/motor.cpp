@@ -103,8 +103,9 @@ static inline uint32_t drop_of(uint32_t air, const MotorStep &k)
     return (((uint32_t)hi * k.rr_q16) >> 8) + (((uint32_t)lo * k.rr_q16) >> 16);
 }
 
-/** One wheel (v_u > 0): the count for `torque` at `ticks` per interval. */
-static inline int16_t wheel_duty(float torque, int32_t ticks32, const MotorStep &k)
+/** One wheel (v_u > 0): the count for `torque` at `ticks` per interval (out of line: one copy, called
+ *  four times, keeps the per-step constants out of the caller's registers). */
+static __attribute__((noinline)) int16_t wheel_duty(float torque, int32_t ticks32, const MotorStep &k)
 {
     const int16_t full = (int16_t)MH_PWM_MAX;
     const int16_t ticks = ticks32 > TICKS_MAX ? TICKS_MAX : ticks32 < -TICKS_MAX ? (int16_t)-TICKS_MAX
@@ -158,10 +159,15 @@ uint8_t motor_duties(const float torque[4], const int32_t ticks[4], float dt, ui
         return 0;
     }
     const MotorStep k = motor_step(motor_ke_q4(dt, dt_nominal, m), (int32_t)battery_mv * MOTOR_U_PER_MV, m);
-    for (uint8_t i = 0; i < 4; ++i) {
-        const int16_t n = wheel_duty(torque[i], ticks[i], k);
-        duty[i] = n;
-        if (n >= (int16_t)MH_PWM_MAX || n <= -(int16_t)MH_PWM_MAX) saturated = 1;
-    }
+    const int16_t d0 = wheel_duty(torque[0], ticks[0], k), d1 = wheel_duty(torque[1], ticks[1], k);
+    const int16_t d2 = wheel_duty(torque[2], ticks[2], k), d3 = wheel_duty(torque[3], ticks[3], k);
+    duty[0] = d0;
+    duty[1] = d1;
+    duty[2] = d2;
+    duty[3] = d3;
+    /* a duty at full scale, |d| == PWM_MAX: d + PWM_MAX - 1 >= 2 PWM_MAX - 1 as unsigned (d >= -PWM_MAX) */
+    const uint16_t lim = 2U * MH_PWM_MAX - 1U;
+    saturated = (uint16_t)(d0 + MH_PWM_MAX - 1) >= lim || (uint16_t)(d1 + MH_PWM_MAX - 1) >= lim ||
+                (uint16_t)(d2 + MH_PWM_MAX - 1) >= lim || (uint16_t)(d3 + MH_PWM_MAX - 1) >= lim;
     return saturated;
 }
