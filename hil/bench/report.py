@@ -7,7 +7,8 @@ import os
 from hil.bench.figures import HIGHER, Comparison, Figure
 from hil.summary import _fmt
 
-SECTIONS = (("speed", "Speed"), ("cycles", "Firmware cycles (ATmega2560, 16 MHz)"), ("memory", "Memory"),
+SECTIONS = (("speed", "Speed"), ("cycles", "Firmware cycles (ATmega2560, 16 MHz)"),
+            ("budget", "Step budget per plant profile, and each stage's cycles"), ("memory", "Memory"),
             ("link", "Link and headroom"), ("recording", "Recording"), ("campaign", "Campaign throughput"))
 
 

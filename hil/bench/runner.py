@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from hil.bench import measure
+from hil.bench import budget, measure
 from hil.bench.figures import HIGHER, INFO, LOWER, Figure
 from hil.bench.floatops import avr_libc_floor, op_costs, step_floor
 from hil.bench.hotspots import HotProfile, hotspots
@@ -37,6 +37,7 @@ class BenchConfig:
     repeat: int = 1                       # wall-timed parts run this often; the best run is kept
     hot: int = 0                          # > 0: also profile awake cycles by address, this many top rows
     campaign: bool = False                # also the campaign throughput (batched reference, 1 and 2 workers)
+    robot_s: float | None = None          # the robot-profile field session (default 20 s, quick: 1 s)
     progress: Callable[[str], None] | None = None
 
     def resolved(self) -> "BenchConfig":
@@ -46,7 +47,8 @@ class BenchConfig:
             reference_s=self.reference_s if self.reference_s is not None else (5.0 if q else None),
             profile_periods=self.profile_periods if self.profile_periods is not None else (50 if q else None),
             mcap_messages=self.mcap_messages or (2000 if q else 50000), elf=Path(self.elf), baud=self.baud,
-            repeat=max(1, self.repeat), hot=max(0, self.hot), campaign=self.campaign, progress=self.progress)
+            repeat=max(1, self.repeat), hot=max(0, self.hot), campaign=self.campaign, progress=self.progress,
+            robot_s=self.robot_s or (1.0 if q else 20.0))
 
 
 @dataclass
@@ -120,12 +122,16 @@ def run_bench(config: BenchConfig) -> BenchResult:
         pc_file = Path(tmp) / "pc-profile.txt" if cfg.hot else None
         prof = profile_recording(rec_path, cfg.elf, cfg.profile_periods, pc_profile=pc_file)
         hot = hotspots(pc_file, cfg.elf, prof.periods, cfg.hot) if pc_file is not None else None
+        _step(cfg, f"robot-profile session, field AH2, {cfg.robot_s:g} s, recording")
+        robot = budget.robot_session(cfg.robot_s, cfg.elf, cfg.baud, Path(tmp) / "bench-robot.mcap")
         _step(cfg, "reading the recording back")
         read = best_of(cfg.repeat, lambda: measure.recording_read(rec_path), "replay_msgs_per_s")
         _step(cfg, "hil check on the recording")
         check = best_of(cfg.repeat, lambda: measure.check_throughput(rec_path), "check_msgs_per_s")
 
     _cycle_figures(fig, prof, recorded, notes)
+    _step(cfg, "stage benchmark (both profiles)")
+    _budget_figures(fig, prof, robot, _stage_cycles(notes), cfg.robot_s)
     _memory_figures(fig, measure.elf_sizes(cfg.elf), recorded, prof)
     _link_figures(fig, prof, recorded, cfg.baud)
 
@@ -226,6 +232,53 @@ def _cycle_figures(fig, prof: ReplayProfile, recorded: dict, notes: list[str]) -
         fig("session_step_cycles_median", "controller step cycles in the session itself",
             recorded["step_cycles_median"], "cycles", "hil.session timing figures (HIL_ACTUATOR.step_cycles)",
             None, LOWER, "cycles")
+
+
+def _stage_cycles(notes: list[str]) -> dict:
+    """The stage benchmark's figures, or none (with a note) when its ELF is not built."""
+    from hil.bench import stage_cycles
+    from hil.bench.errors import BenchError
+
+    try:
+        return stage_cycles.measure()
+    except BenchError as exc:
+        notes.append(f"stage cycles not measured: {exc}")
+        return {}
+
+
+def _budget_figures(fig, prof: ReplayProfile, robot: dict, stages: dict, robot_s: float) -> None:
+    """Step max / p99 and loop max per profile against the 100 Hz budget, the robot profile's headroom,
+    and every stage's cycles per profile (stage 6, the motor, included)."""
+    sec = "budget"
+    paper_how = (f"HIL_ACTUATOR.step_cycles / HIL_TELEMETRY.loop_cycles of the paper-profile rect AH2 session "
+                 f"replayed ({prof.periods} periods, no battery reading: stage 6 commands no duty)")
+    robot_how = (f"a recorded robot-profile field AH2 session of {robot_s:g} s ({robot['steps']} steps; duties on "
+                 "every step, the guard acting from about 12.5 s), its HIL_ACTUATOR / HIL_TELEMETRY cycles")
+    for prof_name, values, how in (("paper", dict(step_cycles_max=max(prof.step_cycles, default=None),
+                                                   step_cycles_p99=budget.percentile(prof.step_cycles, 0.99),
+                                                   loop_cycles_max=max(prof.loop_cycles, default=None)), paper_how),
+                                   ("robot", robot, robot_how)):
+        fig(f"step_cycles_max_{prof_name}", f"{prof_name} profile: step cycles, max", values["step_cycles_max"],
+            "cycles", how, budget.STEP_BUDGET, LOWER, sec)
+        fig(f"step_cycles_p99_{prof_name}", f"{prof_name} profile: step cycles, p99", values["step_cycles_p99"],
+            "cycles", how, None, LOWER, sec)
+        fig(f"loop_cycles_max_{prof_name}", f"{prof_name} profile: loop cycles, max", values["loop_cycles_max"],
+            "cycles", how, 40000, LOWER, sec)
+    fig("step_cycles_median_robot", "robot profile: step cycles, median", robot["step_cycles_median"], "cycles",
+        robot_how, None, LOWER, sec)
+    fig("step_headroom_robot", "robot profile: budget minus largest step", budget.STEP_BUDGET - robot["step_cycles_max"],
+        "cycles", f"{budget.STEP_BUDGET} - step_cycles_max_robot; >= {budget.STEP_BUDGET - budget.HEADROOM_TARGET} "
+        "leaves room for the estimator's fusion (issue 14 item 5)", budget.STEP_BUDGET - budget.HEADROOM_TARGET,
+        HIGHER, sec)
+    fig("stack_high_water_robot_bytes", "robot profile: stack high-water mark", robot["stack_high_water_bytes"], "B",
+        "largest HIL_TELEMETRY.stack_high_water of the robot-profile session", None, LOWER, sec)
+    stage_how = ("python -m hil.bench.stage_cycles (firmware/bench/stage_cycles.cpp): the largest of 47 steps "
+                 "on a slow curve, each stage timed alone in pipeline_step's sequence (52 cycles of timer read "
+                 "included); robot: battery reading, LAM_PROJECT 1, two rangers inside GUARD_DIST")
+    for prof_name in ("paper", "robot"):
+        for stage in ("pipeline_step", *budget.STAGES):
+            fig(f"stage_cycles_{prof_name}_{stage}", f"{prof_name}: {stage}", stages.get(f"{prof_name}.{stage}"),
+                "cycles", stage_how, budget.STEP_BUDGET if stage == "pipeline_step" else None, LOWER, sec)
 
 
 def _memory_figures(fig, sizes: dict, recorded: dict, prof: ReplayProfile) -> None:

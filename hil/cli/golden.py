@@ -1,4 +1,5 @@
-"""``hil golden``: regenerate the golden recordings (short rect and field runs, H2 and AH2) under simavr.
+"""``hil golden``: regenerate the golden recordings (short rect and field runs, H2 and AH2, and one field
+AH2 run of the robot profile) under simavr.
 
 Each is a normal ``hil run`` recording, rewritten compactly (large zstd chunks)
 with an extra ``hil.golden`` metadata record: the firmware's flash and static
@@ -10,7 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 GOLDEN_METADATA_NAME = "hil.golden"
@@ -19,19 +20,29 @@ MAX_BYTES = 2 * 1024 * 1024
 
 @dataclass(frozen=True)
 class GoldenRun:
-    """One golden recording: scenario, controller, simulated seconds."""
+    """One golden recording: scenario, controller, simulated seconds, plant profile; for the robot
+    profile the position-error limits of its verdict (its tracking is issue 14's open work, while the
+    file exists for what ``hil check`` judges on every build: numerics, the step budget, sizes)."""
 
     scenario: str
     controller: str
     duration_s: float
+    profile: str = "paper"
+    max_rms_position_error_m: float | None = None   # None: the session's default verdict
+    max_position_error_m: float | None = None
 
     @property
     def name(self) -> str:
-        return f"{self.scenario}-{self.controller}.mcap"
+        suffix = "" if self.profile == "paper" else f"-{self.profile}"
+        return f"{self.scenario}-{self.controller}{suffix}.mcap"
 
 
 GOLDEN_RUNS = (GoldenRun("rect", "h2", 20.0), GoldenRun("rect", "ah2", 20.0),
-               GoldenRun("field", "h2", 20.0), GoldenRun("field", "ah2", 20.0))
+               GoldenRun("field", "h2", 20.0), GoldenRun("field", "ah2", 20.0),
+               # the robot profile's busiest step (stage 6 and the guard near the field's walls): its
+               # step is judged against the 100 Hz budget on every build (tests/hil/check/test_golden_check.py)
+               GoldenRun("field", "ah2", 20.0, profile="robot", max_rms_position_error_m=1.0,
+                         max_position_error_m=2.0))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -90,8 +101,16 @@ def make_golden(run: GoldenRun, out_dir: Path, elf: Path) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     final = out_dir / run.name
     tmp = out_dir / f"{Path(run.name).stem}.session.mcap"   # the session's own file, rewritten compactly
+    from ..session.verdict import VerdictCriteria
+
+    verdict = VerdictCriteria()
+    if run.max_rms_position_error_m is not None:
+        verdict = replace(verdict, max_rms_position_error_m=run.max_rms_position_error_m)
+    if run.max_position_error_m is not None:
+        verdict = replace(verdict, max_position_error_m=run.max_position_error_m)
     cfg = SessionConfig(target="sim", scenario=run.scenario, controller=run.controller,
-                        duration_s=run.duration_s, record=tmp, elf=elf, overwrite=True)
+                        duration_s=run.duration_s, record=tmp, elf=elf, overwrite=True, profile=run.profile,
+                        verdict=verdict)
     try:
         result = Session(cfg).run()
         if not result.ok:                 # a golden file is a passing session, or nothing
@@ -102,7 +121,8 @@ def make_golden(run: GoldenRun, out_dir: Path, elf: Path) -> dict:
         sizes = elf_sizes(elf)
         meta = {"flash_bytes": str(sizes["flash_bytes"]), "sram_static_bytes": str(sizes["sram_static_bytes"]),
                 "firmware_file": portable_path(elf), "command": "hil golden --out " + portable_path(out_dir),
-                "scenario": run.scenario, "controller": run.controller, "duration_s": f"{run.duration_s:g}"}
+                "scenario": run.scenario, "controller": run.controller, "duration_s": f"{run.duration_s:g}",
+                "profile": run.profile}
         from ..record.foxglove import TOPICS as FOXGLOVE_TOPICS
 
         # a golden file is a test case for check and replay: the Foxglove views (derived from the
@@ -132,7 +152,7 @@ def run(args) -> int:
     written = []
     for r in runs:
         if args.duration:
-            r = GoldenRun(r.scenario, r.controller, args.duration)
+            r = replace(r, duration_s=args.duration)
         d = make_golden(r, args.out, elf)
         written.append(d)
         if not args.json:

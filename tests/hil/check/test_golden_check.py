@@ -10,7 +10,7 @@ from hil.check import CheckConfig, run_check
 
 ROOT = Path(__file__).resolve().parents[3]
 GOLDEN_DIR = ROOT / "recordings" / "golden"
-NAMES = ("rect-h2", "rect-ah2", "field-h2", "field-ah2")
+NAMES = ("rect-h2", "rect-ah2", "field-h2", "field-ah2", "field-ah2-robot")
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -35,6 +35,22 @@ def test_fresh_build_passes_against_golden(name, until_s, avr_elf):
     if groups == ["budget"]:
         over = ", ".join(f"{i.name} {i.value:.0f} > {i.limit:.0f}" for i in rep.failed)
         pytest.xfail(f"the firmware is over the issue's cycle budget ({over}); everything else passes")
+    assert rep.exit_code == 0, [(i.name, i.value, i.limit) for i in rep.failed]
+
+
+def test_robot_profile_step_is_judged_against_the_budget(avr_elf):
+    """The robot profile's golden run (stage 6's duties, the guard at the field's walls) replayed into a
+    fresh build: its largest step is judged against the 100 Hz step budget of 20,000 cycles, and a build
+    over it fails the check (no allowance for the budget here, unlike the paper runs above)."""
+    from hil.record import open_recording
+
+    golden = GOLDEN_DIR / "field-ah2-robot.mcap"
+    assert open_recording(golden).metadata["hil.session"]["profile"] == "robot"
+    rep = run_check(CheckConfig(file=golden, firmware=avr_elf, baseline=golden))
+    item = next(i for i in rep.items if i.name == "budget.step_cycles")
+    assert item.limit == 20000
+    assert item.value > 15000          # the replay ran the robot profile's step (duties included)
+    assert item.passed, f"robot-profile step {item.value:.0f} cycles > budget {item.limit:.0f}"
     assert rep.exit_code == 0, [(i.name, i.value, i.limit) for i in rep.failed]
 
 
