@@ -58,6 +58,56 @@ def test_inverse_model_matches_reference_on_random_points(core, params):
     assert differ < n // 200, differ
 
 
+def _edge_points(mm, params, rng, n):
+    """Operating points on the inverse model's edges: the torque at the driver's current limit (just
+    below, at, above), at the duty's full scale (|d| = 1 and the last rounding step before it), with the
+    driver's drop taking most of a low bus, and the encoder interval at and beyond the ticks clamp."""
+    k = 2.0 * math.pi / params.ENC_CPR * params.CTRL_RATE
+    eta, kt, r, ke = mm.gear_efficiency, mm.kt, mm.resistance, mm.ke
+    t_lim = mm.current_limit_a * eta * kt                        # driving torque at the current limit
+    for _ in range(n):
+        kind = int(rng.integers(0, 4))
+        mv = int(rng.integers(2_000, 17_001)) if kind != 2 else int(rng.integers(1_300, 3_500))
+        ticks = int(rng.integers(-90, 91))
+        sign = 1.0 if rng.random() < 0.5 else -1.0
+        if kind == 0:                                            # the current limit
+            torque = sign * t_lim * (1.0 + float(rng.choice([-1e-6, 0.0, 1e-6, -1e-3, 1e-3])))
+        elif kind == 1:                                          # |d| at 1 and the half step below it
+            v = mv * 1e-3
+            target = float(rng.choice([1.0, 254.5 / 255.0, 253.5 / 255.0])) * sign
+            omega = ticks * k
+            # solve the driving current for the duty: u = d (V - vdrop - rdrop I), u = I R + Ke w
+            i = (target * (v - mm.v_drop_0 * sign) - ke * omega) / (r + target * mm.r_drop)
+            torque = i * eta * kt if i * omega >= 0.0 else i * kt / eta
+        elif kind == 2:                                          # the drop near the whole (low) bus
+            torque = sign * float(rng.uniform(0.3, 1.0)) * t_lim
+        else:                                                    # the ticks clamp (4000 per interval)
+            ticks = int(rng.choice([3999, 4000, 4001, 10_000, -3999, -4000, -4001, -10_000]))
+            torque = float(rng.uniform(-2.5, 2.5))
+        yield float(np.float32(torque)), ticks, mv, k
+
+
+def test_inverse_model_matches_reference_at_saturation_edges(core, params):
+    """At the current limit, at full duty and the last step before it, with a low bus under the driver's
+    drop and at the encoder clamp, mh_motor_duty agrees with the float64 reference's count within one step,
+    and differs only next to a rounding boundary; the clamp saturates where the reference does."""
+    rng = np.random.default_rng(15)
+    mm = model_of(params)
+    differ, full = 0, 0
+    n = 20_000
+    for torque, ticks, mv, k in _edge_points(mm, params, rng, n):
+        fw = core.mh_motor_duty(torque, ticks, mv)
+        omega = max(-4000, min(4000, ticks)) * k                 # the firmware's clamp of one interval
+        ref = duty_for_torque(torque, omega, mv * 1e-3, mm) * 255
+        nr = math.floor(ref + 0.5)
+        full += abs(nr) == 255
+        if fw != nr:
+            assert abs(fw - nr) == 1 and abs(ref - math.floor(ref) - 0.5) < 0.01, (torque, ticks, mv, fw, ref)
+            differ += 1
+    assert 2000 < full < n - 2000                                # both sides of full scale were exercised
+    assert differ < n // 100, differ
+
+
 def test_reference_duty_gives_the_torque_through_the_forward_model():
     """Inverse then forward (plant.motor): the torque comes back wherever the duty is not saturated."""
     prof = load_robot()
