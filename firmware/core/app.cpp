@@ -132,6 +132,7 @@ static void on_reset(App &app, const mavlink_message_t &msg)
     pipeline_reset(app.pipeline, app.model, rs.pose);
     failsafe_disarm(app.failsafe);
     app.timing.steps_to_telem = app.model.telem_div;
+    app.timing.telem_deferred = 0;
     app.timing.step_cycles_max = 0;
     app.timing.overrun_pending = 0;
     send_telemetry(app);
@@ -142,32 +143,31 @@ static void on_ranges(App &app, const mavlink_message_t &msg)
     mavlink_hil_ranges_t rg;
     mavlink_msg_hil_ranges_decode(&msg, &rg);
     ranges_store(app.pipeline.ranges, rg.time_us, rg.range_mm);
+    app.timing.ranges_in_period = 1;
 }
 
 static void on_sensor_frame(App &app, const mavlink_message_t &msg)
 {
-    mavlink_hil_sensor_frame_t sf;
-    mavlink_msg_hil_sensor_frame_decode(&msg, &sf);
-    if (!all_finite(sf.desired_pos, 3) || !all_finite(sf.desired_vel, 3) || !all_finite(sf.desired_acc, 3)) {
+    /* the fields straight into the step's input with the generated getters, not decoded into a copy
+     * first (the parser's buffer holds the whole payload, zero-filled past a trimmed end as the decode
+     * does; nothing parses until the reply is out) */
+    StepInput in;
+    mavlink_msg_hil_sensor_frame_get_desired_pos(&msg, in.desired_pos);
+    mavlink_msg_hil_sensor_frame_get_desired_vel(&msg, in.desired_vel);
+    mavlink_msg_hil_sensor_frame_get_desired_acc(&msg, in.desired_acc);
+    if (!all_finite(in.desired_pos, 3) || !all_finite(in.desired_vel, 3) || !all_finite(in.desired_acc, 3)) {
         link_reject(app.link);
         return;
     }
-    board_sensor_time(sf.time_us);
+    in.time_us = mavlink_msg_hil_sensor_frame_get_time_us(&msg);
+    board_sensor_time(in.time_us);
     if (failsafe_frame(app.failsafe, board_micros())) estimator_rebaseline(app.pipeline.est);
     app.timing.last_frame_seq = msg.seq;
-    app.timing.last_frame_time_us = sf.time_us;
-
-    StepInput in;
-    in.time_us = sf.time_us;
-    for (uint8_t i = 0; i < 3; ++i) {
-        in.desired_pos[i] = sf.desired_pos[i];
-        in.desired_vel[i] = sf.desired_vel[i];
-        in.desired_acc[i] = sf.desired_acc[i];
-    }
-    for (uint8_t i = 0; i < 4; ++i) in.sensors.enc[i] = sf.enc[i];
-    in.sensors.gyro_z = sf.gyro_z;
-    in.sensors.heading = sf.heading;
-    in.battery_mv = sf.battery_mv;
+    app.timing.last_frame_time_us = in.time_us;
+    mavlink_msg_hil_sensor_frame_get_enc(&msg, in.sensors.enc);
+    in.sensors.gyro_z = mavlink_msg_hil_sensor_frame_get_gyro_z(&msg);
+    in.sensors.heading = mavlink_msg_hil_sensor_frame_get_heading(&msg);
+    in.battery_mv = mavlink_msg_hil_sensor_frame_get_battery_mv(&msg);
 
     float torque[4];
     const uint32_t t0 = board_cycles();
@@ -178,18 +178,27 @@ static void on_sensor_frame(App &app, const mavlink_message_t &msg)
     if (app.timing.overrun_pending) status |= HIL_STATUS_OVERRUN;
     app.timing.step_cycles = cycles;
     if (cycles > app.timing.step_cycles_max) app.timing.step_cycles_max = cycles;
-    send_actuator(app, sf.time_us, torque, app.pipeline.duty, cycles, status);
+    send_actuator(app, in.time_us, torque, app.pipeline.duty, cycles, status);
 
     /* OVERRUN: another frame's worth of bytes already waiting when this step is done */
     app.timing.overrun_pending = board_uart_available() >= app.link.last_frame_bytes ? 1 : 0;
     if (app.timing.overrun_pending) ++app.timing.overruns;
 
+    /* HIL_TELEMETRY never in the period of a HIL_RANGES (the busiest period would carry both): a
+     * telemetry due then goes out with the next step instead, once (ranges in every period cannot
+     * hold it back longer) */
     if (app.timing.steps_to_telem <= 1) {
-        app.timing.steps_to_telem = app.model.telem_div;
-        send_telemetry(app);
+        if (app.timing.ranges_in_period && !app.timing.telem_deferred) {
+            app.timing.telem_deferred = 1;
+        } else {
+            app.timing.telem_deferred = 0;
+            app.timing.steps_to_telem = app.model.telem_div;
+            send_telemetry(app);
+        }
     } else {
         --app.timing.steps_to_telem;
     }
+    app.timing.ranges_in_period = 0;
 }
 
 static void on_message(App &app, const mavlink_message_t &msg)
@@ -257,6 +266,7 @@ static void run_timers(App &app)
  * (heartbeat, link loss, parameter list) run after a message, a wake without bytes (timer tick,
  * TX drained), and on every TIMERS_EVERY-th wake with bytes but no message. */
 static const uint8_t TIMERS_EVERY = 16;
+static const uint16_t WAKE_LEAD = 4;
 
 void app_loop(App &app)
 {
@@ -281,8 +291,8 @@ void app_loop(App &app)
         got_bytes = 1;
         if (!link_feed(app.link, byte)) continue;
         got_message = 1;
-        const uint8_t is_step = app.link.rx.msgid == MAVLINK_MSG_ID_HIL_SENSOR_FRAME;
-        on_message(app, app.link.rx);
+        const uint8_t is_step = app.link.rx->msgid == MAVLINK_MSG_ID_HIL_SENSOR_FRAME;
+        on_message(app, *app.link.rx);
         if (is_step) {
             handled_step = 1;
             break;
@@ -293,8 +303,12 @@ void app_loop(App &app)
         run_timers(app);
     }
     if (handled_step) app.timing.loop_cycles = board_cycles() - t0;
-    else if (board_uart_available() == 0) {
-        board_uart_wake_at(link_bytes_needed(app.link));
+    else {
+        /* sleep also when a byte came since the ring ran dry (at 1,000,000 baud one does during
+         * the loop's own turn, and the loop would take a frame byte by byte); a long frame wakes
+         * WAKE_LEAD bytes before its end too, so most of it is taken while the rest arrives */
+        const uint16_t need = link_bytes_needed(app.link);
+        board_uart_wake_at(need > 2 * WAKE_LEAD ? need - WAKE_LEAD : need);
         board_idle();
     }
 }

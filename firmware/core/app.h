@@ -20,6 +20,8 @@ struct AppTiming {
     uint8_t last_frame_seq;
     uint8_t overrun_pending;   /* next reply carries OVERRUN */
     uint8_t byte_wakes;        /* loop iterations that only took bytes since the timers last ran */
+    uint8_t ranges_in_period;  /* a HIL_RANGES came since the last control step */
+    uint8_t telem_deferred;    /* the due telemetry waited one step (it goes out at the next, whatever comes) */
 };
 
 /** All firmware state. */

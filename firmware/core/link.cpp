@@ -6,6 +6,7 @@
 void link_init(Link &l)
 {
     memset(&l, 0, sizeof l);
+    l.rx = mavlink_get_channel_buffer(MAVLINK_COMM_0);
     signing_init(l.signing, board_micros());
     mavlink_reset_channel_status(MAVLINK_COMM_0);
     mavlink_status_t *st = mavlink_get_channel_status(MAVLINK_COMM_0);
@@ -22,8 +23,9 @@ static uint8_t length_ok(const mavlink_message_t &m)
 
 uint8_t link_feed(Link &l, uint8_t byte)
 {
-    /* no status copy (NULL): nothing here reads it */
-    const uint8_t r = mavlink_frame_char(MAVLINK_COMM_0, byte, &l.rx, NULL);
+    /* no status copy and no message copy (NULL, NULL): the message is read in the parser's own
+     * buffer (l.rx), whose checksum on a good frame is the one on the wire */
+    const uint8_t r = mavlink_frame_char(MAVLINK_COMM_0, byte, NULL, NULL);
     mavlink_status_t *chan = mavlink_get_channel_status(MAVLINK_COMM_0);
     if (chan->parse_state <= MAVLINK_PARSE_STATE_IDLE) l.frame_pos = 0; /* ended, failed, or no STX */
     else ++l.frame_pos;
@@ -33,41 +35,41 @@ uint8_t link_feed(Link &l, uint8_t byte)
     }
     if (r == MAVLINK_FRAMING_INCOMPLETE) return 0;
     if (r == MAVLINK_FRAMING_BAD_CRC) {
-        if (mavlink_get_msg_entry(l.rx.msgid) == NULL) ++l.count.rejected; /* unknown id */
+        if (mavlink_get_msg_entry(l.rx->msgid) == NULL) ++l.count.rejected; /* unknown id */
         else ++l.count.crc_errors;
         return 0;
     }
-    if (r != MAVLINK_FRAMING_OK || !length_ok(l.rx) || (l.rx.incompat_flags & ~MAVLINK_IFLAG_SIGNED)) {
+    if (r != MAVLINK_FRAMING_OK || !length_ok(*l.rx) || (l.rx->incompat_flags & ~MAVLINK_IFLAG_SIGNED)) {
         ++l.count.rejected;
         return 0;
     }
     /* signed: PARAM_SET / HIL_RESET checked against this build's key (none: rejected), any
      * other id dropped before hashing; bad ones leave no trace */
     l.rx_signed = 0;
-    if (l.rx.incompat_flags & MAVLINK_IFLAG_SIGNED) {
-        if (signing_check(l.signing, l.rx, board_micros()) != SIGNING_OK) {
+    if (l.rx->incompat_flags & MAVLINK_IFLAG_SIGNED) {
+        if (signing_check(l.signing, *l.rx, board_micros()) != SIGNING_OK) {
             ++l.count.rejected;
             return 0;
         }
         l.rx_signed = 1;
     }
-    if (l.rx.sysid == MH_SYSID && l.rx.compid == MH_COMPID) { /* our own frame echoed back */
+    if (l.rx->sysid == MH_SYSID && l.rx->compid == MH_COMPID) { /* our own frame echoed back */
         ++l.count.rejected;
         return 0;
     }
     ++l.count.frames_ok;
-    if (l.have_seq && l.rx.seq == l.last_seq) {
+    if (l.have_seq && l.rx->seq == l.last_seq) {
         /* the same seq again: not a gap. The very same frame again (a duplicate from the link):
          * ignored, so a duplicated sensor frame runs no second control step */
-        if (l.rx.msgid == l.last_msgid && l.rx.checksum == l.last_checksum) return 0;
+        if (l.rx->msgid == l.last_msgid && l.rx->checksum == l.last_checksum) return 0;
     } else if (l.have_seq) {
-        l.count.seq_gaps += (uint8_t)(l.rx.seq - l.last_seq - 1);
+        l.count.seq_gaps += (uint8_t)(l.rx->seq - l.last_seq - 1);
     }
-    l.last_seq = l.rx.seq;
+    l.last_seq = l.rx->seq;
     l.have_seq = 1;
-    l.last_msgid = l.rx.msgid;
-    l.last_checksum = l.rx.checksum;
-    l.last_frame_bytes = link_wire_len(l.rx);
+    l.last_msgid = l.rx->msgid;
+    l.last_checksum = l.rx->checksum;
+    l.last_frame_bytes = link_wire_len(*l.rx);
     return 1;
 }
 
@@ -90,7 +92,6 @@ uint8_t link_feed_payload(Link &l, uint8_t max)
     chan->packet_idx = (uint8_t)(idx + n);
     chan->msg_received = MAVLINK_FRAMING_INCOMPLETE;
     chan->parse_error = 0;
-    l.rx.len = part->len;
     l.frame_pos = (uint16_t)(l.frame_pos + n);
     return n;
 }
@@ -126,7 +127,19 @@ uint16_t link_wire_len(const mavlink_message_t &msg)
 
 void link_send_tx(Link &l)
 {
-    uint8_t buf[MAVLINK_MAX_PAYLOAD_LEN + MAVLINK_NUM_NON_PAYLOAD_BYTES];
-    const uint16_t n = mavlink_msg_to_send_buffer(buf, &l.tx);
-    board_uart_write(buf, n);
+    /* MAVLink 2, unsigned (the firmware never signs): what mavlink_msg_to_send_buffer writes; the
+     * payload is already trimmed (mavlink_finalize_message) */
+    const mavlink_message_t &m = l.tx;
+    if (m.magic != MAVLINK_STX || (m.incompat_flags & MAVLINK_IFLAG_SIGNED)) { /* not sent by this firmware */
+        uint8_t buf[MAVLINK_MAX_PAYLOAD_LEN + MAVLINK_NUM_NON_PAYLOAD_BYTES];
+        board_uart_write(buf, mavlink_msg_to_send_buffer(buf, &m));
+        return;
+    }
+    const uint8_t head[MAVLINK_CORE_HEADER_LEN + 1] = {m.magic, m.len, m.incompat_flags, m.compat_flags, m.seq,
+                                                       m.sysid, m.compid, (uint8_t)(m.msgid & 0xFF),
+                                                       (uint8_t)((m.msgid >> 8) & 0xFF), (uint8_t)(m.msgid >> 16)};
+    const uint8_t ck[2] = {(uint8_t)(m.checksum & 0xFF), (uint8_t)(m.checksum >> 8)};
+    board_uart_write(head, sizeof head);
+    board_uart_write((const uint8_t *)_MAV_PAYLOAD(&m), m.len);
+    board_uart_write(ck, sizeof ck);
 }

@@ -15,7 +15,8 @@ struct LinkCounters {
 
 /** Parser output, counters and the transmit scratch message. */
 struct Link {
-    mavlink_message_t rx;  /* last complete, accepted message */
+    const mavlink_message_t *rx; /* last complete, accepted message: the parser's own buffer, not a
+                                  * copy (about 700 cycles a frame); valid until the next byte is fed */
     mavlink_message_t tx;
     LinkCounters count;
     uint8_t last_seq;
@@ -31,7 +32,7 @@ struct Link {
 
 /** Fresh parser and counters. */
 void link_init(Link &l);
-/** Feed one byte; returns 1 when l.rx holds a valid frame (CRC ok, known id, sane length, and
+/** Feed one byte; returns 1 when *l.rx is a valid frame (CRC ok, known id, sane length, and
  *  if signed, a right signature with a fresh timestamp: then l.rx_signed is 1). A duplicate (same
  *  seq, id and CRC as the last valid frame) counts in frames_ok but is not returned (ignored). */
 uint8_t link_feed(Link &l, uint8_t byte);
@@ -47,7 +48,8 @@ uint16_t link_bytes_needed(const Link &l);
 /** Count a well-framed message the application rejects (wrong target, non-finite values);
  *  it stays counted in frames_ok, which counts framing only. */
 void link_reject(Link &l);
-/** Serialize l.tx (already packed with mavlink_msg_*_pack_chan) and write it to the UART. */
+/** Write l.tx (already packed with mavlink_msg_*_pack_chan) to the UART: header, payload and CRC
+ *  straight from the message, the bytes of mavlink_msg_to_send_buffer without its copy. */
 void link_send_tx(Link &l);
 /** Wire length of a packed message (for transmit-room checks). */
 uint16_t link_wire_len(const mavlink_message_t &msg);

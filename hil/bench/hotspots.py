@@ -127,6 +127,23 @@ def _short(loc: str) -> str:
 def hotspots(profile: Path, elf: Path, periods: int, top: int = 20) -> HotProfile:
     """Aggregate a --profile file by source line and by function; the ``top`` largest of each."""
     cycles, sleep = read_pc_profile(profile)
+    return _aggregate(cycles, sleep, elf, periods, top)
+
+
+def period_hotspots(before: Path, after: Path, elf: Path, top: int = 20) -> HotProfile:
+    """One period's profile: ``after`` (a replay that stopped at the period's end) minus ``before`` (one
+    that stopped at its start); raises BenchError when a count went down (the replays differ)."""
+    c0, s0 = read_pc_profile(before)
+    c1, s1 = read_pc_profile(after)
+    diff = {a: c - c0.get(a, 0) for a, c in c1.items() if c != c0.get(a, 0)}
+    if any(v < 0 for v in diff.values()) or any(a not in c1 for a in c0):
+        raise BenchError("the two replays of the busiest period disagree (a cycle count went down)",
+                         "the firmware should be deterministic: replay the recording twice to see why")
+    return _aggregate(diff, s1 - s0, elf, 1, top)
+
+
+def _aggregate(cycles: dict[int, int], sleep: int, elf: Path, periods: int, top: int) -> HotProfile:
+    """Cycles by address, summed by source line and by function: the ``top`` largest of each."""
     awake = sum(cycles.values())
     per = max(periods, 1)
     where = _locate(elf, sorted(cycles)) if cycles else {}

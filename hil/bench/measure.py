@@ -33,12 +33,12 @@ def reference_speed(duration_s: float | None, seed: int = 1) -> dict:
             "reference_steps": len(result.t)}
 
 
-def sim_session(duration_s: float, record: Path | None, elf: Path | None, baud: int) -> dict:
-    """One lockstep rect session of the AVR build under simavr; the session's flat figures."""
+def sim_session(duration_s: float, record: Path | None, elf: Path | None, baud: int, rate_hz: float = 100.0) -> dict:
+    """One lockstep rect session of the AVR build under simavr at ``rate_hz``; the session's flat figures."""
     from hil.session import Session, SessionConfig
 
     cfg = SessionConfig(target="sim", scenario="rect", controller="ah2", duration_s=duration_s, record=record,
-                        elf=elf, baud=baud, rate_hz=100.0)
+                        elf=elf, baud=baud, rate_hz=rate_hz)
     result = Session(cfg).run()
     flat = result.flat()
     if not result.ok:

@@ -13,12 +13,14 @@ from typing import Callable
 from hil.bench import measure
 from hil.bench.figures import HIGHER, INFO, LOWER, Figure
 from hil.bench.floatops import avr_libc_floor, op_costs, step_floor
-from hil.bench.hotspots import HotProfile, hotspots
+from hil.bench.hotspots import HotProfile, hotspots, period_hotspots
 from hil.bench.profile import ReplayProfile, profile_recording
 from hil.params import DEFAULT_BAUD, F_CPU_HZ
 from hil.paths import FIRMWARE_ELF
 
-RATE_HZ = 100.0
+RATE_HZ = 100.0                       # the configured control rate (params.toml CTRL_RATE), the default
+TARGET_RATE_HZ = 400.0                # issue 15: the busiest period must fit a 400 Hz period at 16 MHz
+LINK_BAUDS = (500000, 1000000)        # link utilisation is reported at both
 SRAM_STATIC_BUDGET = 4096             # firmware/Makefile 'sizes' budget
 FLASH_USABLE = 262144 - 8192          # 256 KiB minus the 8 KiB Mega bootloader
 
@@ -34,6 +36,7 @@ class BenchConfig:
     mcap_messages: int | None = None      # default 50000 (quick: 2000)
     elf: Path = FIRMWARE_ELF
     baud: int = DEFAULT_BAUD
+    rate_hz: float = RATE_HZ              # control rate of the sessions; cycle and link figures are per period at it
     repeat: int = 1                       # wall-timed parts run this often; the best run is kept
     hot: int = 0                          # > 0: also profile awake cycles by address, this many top rows
     campaign: bool = False                # also the campaign throughput (batched reference, 1 and 2 workers)
@@ -46,6 +49,7 @@ class BenchConfig:
             reference_s=self.reference_s if self.reference_s is not None else (5.0 if q else None),
             profile_periods=self.profile_periods if self.profile_periods is not None else (50 if q else None),
             mcap_messages=self.mcap_messages or (2000 if q else 50000), elf=Path(self.elf), baud=self.baud,
+            rate_hz=self.rate_hz,
             repeat=max(1, self.repeat), hot=max(0, self.hot), campaign=self.campaign, progress=self.progress)
 
 
@@ -58,6 +62,7 @@ class BenchResult:
     meta: dict
     notes: list[str] = field(default_factory=list)
     hot: HotProfile | None = None        # --hot: where the awake cycles go
+    hot_busiest: HotProfile | None = None  # --hot: the same for the busiest period alone
 
     def values(self) -> dict:
         """key -> value of every figure (the top level of ``--json``)."""
@@ -72,6 +77,8 @@ class BenchResult:
         out["notes"] = self.notes
         if self.hot is not None:
             out["hotspots"] = dataclasses.asdict(self.hot)
+        if self.hot_busiest is not None:
+            out["hotspots_busiest"] = dataclasses.asdict(self.hot_busiest)
         return out
 
 
@@ -106,28 +113,33 @@ def run_bench(config: BenchConfig) -> BenchResult:
         f"{ref['reference_wall_s']:.2f} s wall", 250.0, HIGHER, "speed")
 
     _step(cfg, f"simavr session, {cfg.session_s:g} s, no recording")
-    plain = best_of(cfg.repeat, lambda: measure.sim_session(cfg.session_s, None, cfg.elf, cfg.baud), "rtf")
+    plain = best_of(cfg.repeat, lambda: measure.sim_session(cfg.session_s, None, cfg.elf, cfg.baud, cfg.rate_hz), "rtf")
     with tempfile.TemporaryDirectory(prefix="hil-bench-") as tmp:
         rec_path = Path(tmp) / "bench-session.mcap"
         _step(cfg, f"simavr session, {cfg.session_s:g} s, recording")
-        recorded = best_of(cfg.repeat, lambda: measure.sim_session(cfg.session_s, rec_path, cfg.elf, cfg.baud), "rtf")
+        recorded = best_of(cfg.repeat, lambda: measure.sim_session(cfg.session_s, rec_path, cfg.elf, cfg.baud, cfg.rate_hz),
+                           "rtf")
         for key, flat, what in (("sim_session_rtf", plain, "no recording"),
                                 ("sim_session_rtf_recorded", recorded, "recording to MCAP")):
             fig(key, f"HIL session under simavr, {what}", flat["rtf"], "x real time",
-                f"hil.session.Session, --target sim rect AH2, lockstep 100 Hz, {flat['sim_s']:g} s in "
+                f"hil.session.Session, --target sim rect AH2, lockstep {cfg.rate_hz:g} Hz, {flat['sim_s']:g} s in "
                 f"{flat['wall_s']:.2f} s wall", 20.0, HIGHER, "speed")
         _step(cfg, "replaying the recording with soft-float calls counted")
         pc_file = Path(tmp) / "pc-profile.txt" if cfg.hot else None
         prof = profile_recording(rec_path, cfg.elf, cfg.profile_periods, pc_profile=pc_file)
         hot = hotspots(pc_file, cfg.elf, prof.periods, cfg.hot) if pc_file is not None else None
+        hot_busiest = None
+        if cfg.hot and prof.busy_cycles:
+            _step(cfg, "replaying up to the busiest period and past it (its own profile)")
+            hot_busiest = busiest_hotspots(rec_path, cfg.elf, busiest_period(prof), Path(tmp), cfg.hot)
         _step(cfg, "reading the recording back")
         read = best_of(cfg.repeat, lambda: measure.recording_read(rec_path), "replay_msgs_per_s")
         _step(cfg, "hil check on the recording")
         check = best_of(cfg.repeat, lambda: measure.check_throughput(rec_path), "check_msgs_per_s")
 
-    _cycle_figures(fig, prof, recorded, notes)
+    _cycle_figures(fig, prof, recorded, notes, cfg.rate_hz)
     _memory_figures(fig, measure.elf_sizes(cfg.elf), recorded, prof)
-    _link_figures(fig, prof, recorded, cfg.baud)
+    _link_figures(fig, prof, recorded, cfg.baud, cfg.rate_hz)
 
     if cfg.campaign:
         from . import campaign_throughput
@@ -169,10 +181,11 @@ def run_bench(config: BenchConfig) -> BenchResult:
                       avr_libc_cycles=c.avr_libc_cycles)
                  for c in op_costs(prof.median_calls(), prof.median_op_cycles())]
     meta = dict(quick=cfg.quick, repeat=cfg.repeat, load_avg_1min=_load_avg(), session_s=cfg.session_s, reference_s=ref["reference_sim_s"],
-                profile_periods=prof.periods, elf=str(cfg.elf), baud=cfg.baud, git_revision=git_revision(),
+                profile_periods=prof.periods, elf=str(cfg.elf), baud=cfg.baud, rate_hz=cfg.rate_hz,
+                git_revision=git_revision(),
                 host=platform.node(), python=platform.python_version(), machine=platform.machine(),
                 date=time.strftime("%Y-%m-%dT%H:%M:%S%z"), bench_wall_s=time.perf_counter() - t_start)
-    return BenchResult(figs, float_ops, meta, notes, hot)
+    return BenchResult(figs, float_ops, meta, notes, hot, hot_busiest)
 
 
 def _load_avg() -> float | None:
@@ -185,7 +198,22 @@ def _load_avg() -> float | None:
         return None
 
 
-def _cycle_figures(fig, prof: ReplayProfile, recorded: dict, notes: list[str]) -> None:
+def busiest_period(prof: ReplayProfile) -> int:
+    """Index of the period with the most awake cycles (the last, cut short by the replay's end, left out)."""
+    busy = prof.busy_cycles[:-1] or prof.busy_cycles
+    return max(range(len(busy)), key=busy.__getitem__)
+
+
+def busiest_hotspots(rec_path: Path, elf: Path, k: int, tmp: Path, top: int) -> HotProfile:
+    """Where period k's awake cycles go: the address profiles of replays that stop at its start and at its end,
+    subtracted (the firmware is deterministic, so both replays agree up to period k)."""
+    before, after = tmp / "pc-before.txt", tmp / "pc-after.txt"
+    profile_recording(rec_path, elf, k, pc_profile=before)
+    profile_recording(rec_path, elf, k + 1, pc_profile=after)
+    return period_hotspots(before, after, elf, top)
+
+
+def _cycle_figures(fig, prof: ReplayProfile, recorded: dict, notes: list[str], rate_hz: float = RATE_HZ) -> None:
     how = (f"HIL_ACTUATOR.step_cycles / HIL_TELEMETRY.loop_cycles of {prof.periods} periods, replayed from the "
            f"recorded session into simavr (exact; {100 * prof.identical_step_fraction:.0f} % of step_cycles "
            "identical to the session's)")
@@ -214,10 +242,16 @@ def _cycle_figures(fig, prof: ReplayProfile, recorded: dict, notes: list[str]) -
     fig("busy_cycles_per_step", "CPU awake per period (loop + interrupts)", busy, "cycles",
         "emulated cycles minus cycles asleep between sensor frames (bridge sleep counter), median", None, LOWER,
         "cycles")
-    fig("cpu_load", "CPU load at 100 Hz", busy / (F_CPU_HZ / RATE_HZ) if busy else None, "fraction",
-        "busy cycles per period / 160000", 1.0, LOWER, "cycles")
+    period_cycles = F_CPU_HZ / rate_hz
+    fig("cpu_load", f"CPU load at {rate_hz:g} Hz", busy / period_cycles if busy else None, "fraction",
+        f"busy cycles per period (median) / {period_cycles:.0f}", 0.25 if rate_hz == RATE_HZ else 1.0, LOWER, "cycles")
     fig("busy_cycles_mean_per_step", "CPU awake per period, mean", measure.mean(prof.busy_cycles), "cycles",
         "the same, mean over the periods (telemetry and HIL_RANGES periods weigh in)", None, LOWER, "cycles")
+    busiest = max(prof.busy_cycles[:-1] or prof.busy_cycles) if prof.busy_cycles else None
+    target_cycles = F_CPU_HZ / TARGET_RATE_HZ
+    fig("busy_cycles_busiest", "CPU awake in the busiest period", busiest, "cycles",
+        f"the largest of the same, the replay's last period left out (telemetry, HIL_RANGES, heartbeats); target: "
+        f"a {TARGET_RATE_HZ:g} Hz period ({target_cycles:.0f} cycles)", target_cycles, LOWER, "cycles")
     fig("replay_identical_fraction", "replay reproduces the session", prof.identical_step_fraction, "fraction",
         "replayed step_cycles equal to the recorded ones, step by step", None, HIGHER, "cycles")
     if prof.identical_step_fraction < 1.0:
@@ -245,19 +279,24 @@ def _memory_figures(fig, sizes: dict, recorded: dict, prof: ReplayProfile) -> No
         "8192 - static SRAM - stack high-water", 0, HIGHER, "memory")
 
 
-def _link_figures(fig, prof: ReplayProfile, recorded: dict, baud: int) -> None:
+def _link_figures(fig, prof: ReplayProfile, recorded: dict, baud: int, rate_hz: float = RATE_HZ) -> None:
     tx = measure.median(prof.tx_bytes) if prof.tx_bytes else recorded["bytes_tx"] / max(1, recorded["steps"])
     rx = measure.median(prof.rx_bytes) if prof.rx_bytes else recorded["bytes_rx"] / max(1, recorded["steps"])
     mean_tx = sum(prof.tx_bytes) / len(prof.tx_bytes) if prof.tx_bytes else tx
     mean_rx = sum(prof.rx_bytes) / len(prof.rx_bytes) if prof.rx_bytes else rx
-    link = measure.link_budget(mean_tx, mean_rx, 1, RATE_HZ, baud)
-    how_bytes = "bytes between consecutive sensor frames in the replay, mean (includes HIL_RANGES, telemetry, heartbeats)"
+    link = measure.link_budget(mean_tx, mean_rx, 1, rate_hz, baud)
+    how_bytes = (f"bytes between consecutive sensor frames in the replay of a {rate_hz:g} Hz session, mean (includes "
+                 "HIL_RANGES at their fixed ping rate, telemetry, heartbeats)")
     fig("link_bytes_per_step_tx", "link rig -> firmware per step", link["link_bytes_per_step_tx"], "B", how_bytes,
         None, LOWER, "link")
     fig("link_bytes_per_step_rx", "link firmware -> rig per step", link["link_bytes_per_step_rx"], "B", how_bytes,
         None, LOWER, "link")
-    fig("link_utilization", "link utilisation at 100 Hz (busier way)", link["link_utilization"], "fraction",
-        f"bytes per step x 10 bits x 100 Hz / {baud} baud (hardware framing 8N1)", 1.0, LOWER, "link")
+    fig("link_utilization", f"link utilisation at {rate_hz:g} Hz, {baud} baud (busier way)", link["link_utilization"],
+        "fraction", f"bytes per step x 10 bits x {rate_hz:g} Hz / {baud} baud (hardware framing 8N1)", 1.0, LOWER, "link")
+    for b in LINK_BAUDS:
+        at = measure.link_budget(mean_tx, mean_rx, 1, rate_hz, b)
+        fig(f"link_utilization_{b}", f"link utilisation at {rate_hz:g} Hz, {b} baud", at["link_utilization"],
+            "fraction", f"the same bytes per step x 10 bits x {rate_hz:g} Hz / {b} baud", 1.0, LOWER, "link")
     fig("link_rate_limit_hz", "control rate the link sustains", link["link_rate_limit_hz"], "Hz",
         f"{baud} / 10 / bytes per step of the busier way", None, HIGHER, "link")
     loop_max = max(prof.loop_cycles) if prof.loop_cycles else recorded.get("loop_cycles_max")
@@ -275,4 +314,5 @@ def _link_figures(fig, prof: ReplayProfile, recorded: dict, baud: int) -> None:
         "ends past the next frame, whose bytes wait in the RX ring (not used for max_rate_hz)", None, HIGHER, "link")
     parts = [v for v in (link["link_rate_limit_hz"], cpu["cpu_rate_limit_hz"]) if v]
     fig("max_rate_hz", "highest sustainable control rate", min(parts) if parts else None, "Hz",
-        "min(link-limited, CPU-limited); the configured rate is 100 Hz", RATE_HZ, HIGHER, "link")
+        f"min(link-limited, CPU-limited: the busiest period); measured at {rate_hz:g} Hz, {baud} baud",
+        TARGET_RATE_HZ if baud >= 1000000 else RATE_HZ, HIGHER, "link")

@@ -20,6 +20,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="simulated seconds of each simavr session (default 25; --quick 1)")
     p.add_argument("--firmware", type=Path, default=FIRMWARE_ELF, help="AVR ELF (default build/avr/mecanum_hil.elf)")
     p.add_argument("--baud", type=int, default=DEFAULT_BAUD, help=f"link baud rate (default {DEFAULT_BAUD}, params.toml BAUD)")
+    p.add_argument("--rate", type=float, default=100.0,
+                   help="control rate of the measured sessions, Hz (default 100; cycle and link figures are per "
+                        "period at it, e.g. --rate 400 --baud 1000000 --firmware ELF-BUILT-FOR-1000000)")
     p.add_argument("--repeat", type=int, default=1, metavar="N",
                    help="run each wall-timed part N times and keep the best (default 1; 3 on a busy machine)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
@@ -38,12 +41,14 @@ def run(args) -> int:
         raise BenchError(f"--session-seconds {args.session_seconds} must be positive", "give simulated seconds, e.g. 25")
     if args.hot < 0:
         raise BenchError(f"--hot {args.hot} must be 0 or more", "give how many rows to show, e.g. --hot 20")
+    if not args.rate > 0:
+        raise BenchError(f"--rate {args.rate} must be positive", "give a control rate in Hz, e.g. --rate 400")
     if args.repeat < 1:
         raise BenchError(f"--repeat {args.repeat} must be at least 1", "give how many runs to keep the best of, e.g. 3")
     baseline = load_baseline(args.baseline) if args.baseline else None
     progress = None if args.quiet else (lambda text: print(f"hil bench: {text} ...", file=sys.stderr, flush=True))
     result = run_bench(BenchConfig(quick=args.quick, session_s=args.session_seconds, elf=args.firmware,
-                                   baud=args.baud, repeat=args.repeat, hot=args.hot, campaign=args.campaign,
+                                   baud=args.baud, rate_hz=args.rate, repeat=args.repeat, hot=args.hot, campaign=args.campaign,
                                    progress=progress))
     comparisons = compare(result.figures, baseline) if baseline is not None else None
     if args.json:
@@ -61,4 +66,9 @@ def run(args) -> int:
 
             print("\nWhere the awake cycles go (hil bench --hot)\n-------------------------------------------")
             print(format_hotspots(result.hot))
+        if result.hot_busiest is not None:
+            from ..bench.hotspots import format_hotspots
+
+            print("\nThe busiest period alone (hil bench --hot)\n------------------------------------------")
+            print(format_hotspots(result.hot_busiest))
     return 0

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -109,5 +111,13 @@ class SessionConfig:
 
         return WorldConfig(scenario=self.scenario, controller=self.controller, uncertainty=self.uncertainty,
                            variation=self.variation, seed=self.seed, control_rate_hz=self.rate_hz,
+                           physics_rate_hz=physics_rate_for(self.rate_hz, WorldConfig.physics_rate_hz),
                            duration_s=self.duration_s, profile=self.profile,
                            robot_toml=str(self.robot_toml) if self.robot_toml is not None else None)
+
+
+def physics_rate_for(rate_hz: float, default_hz: float) -> float:
+    """The plant's integration rate for a control rate: the default (200 Hz) where it is a whole multiple
+    of the control rate, else the smallest whole multiple of the control rate above it (400 Hz: 400)."""
+    n = max(1, math.ceil(default_hz / rate_hz - 1e-9))
+    return n * rate_hz

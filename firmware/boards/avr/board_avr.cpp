@@ -16,9 +16,12 @@ static_assert(F_CPU % (8UL * (BAUD)) == 0, "BAUD is not exact at F_CPU with U2X:
 #define RX_RING 256 /* uint8_t indices wrap by themselves */
 #define TX_RING 256
 
-static volatile uint8_t rx_buf[RX_RING];
+/* both rings in one 256-aligned block (one alignment gap, not two): an index is its byte's address'
+ * low byte, so the copy loops step the low byte alone */
+static volatile uint8_t uart_rings[RX_RING + TX_RING] __attribute__((aligned(256)));
+#define rx_buf (uart_rings)
+#define tx_buf (uart_rings + RX_RING)
 static volatile uint8_t rx_head, rx_tail;
-static volatile uint8_t tx_buf[TX_RING];
 static volatile uint8_t tx_head, tx_tail;
 static volatile uint32_t timer1_overflows;
 /* set by an ISR when the app has work: rx_wake_at received bytes waiting, the TX ring drained,
@@ -175,11 +178,23 @@ uint8_t board_uart_read(uint8_t *out)
 
 uint8_t board_uart_read_n(uint8_t *out, uint8_t n)
 {
-    uint8_t tail = rx_tail;
+    const uint8_t tail = rx_tail;
     const uint8_t avail = (uint8_t)(rx_head - tail);
     if (n > avail) n = avail;
-    for (uint8_t i = 0; i < n; ++i) out[i] = rx_buf[tail++];
-    rx_tail = tail; /* once: the interrupt sees the room when all are copied */
+    if (n == 0) return 0;
+    /* 8 cycles a byte (gcc's loop took about 15): the ring is 256-aligned, so stepping the low
+     * byte of X alone wraps it */
+    const volatile uint8_t *src = rx_buf + tail;
+    uint8_t left = n;
+    asm volatile("1: ld __tmp_reg__, X\n\t"
+                 "inc %A[src]\n\t"
+                 "st Z+, __tmp_reg__\n\t"
+                 "dec %[left]\n\t"
+                 "brne 1b\n\t"
+                 : [src] "+x"(src), "+z"(out), [left] "+r"(left)
+                 :
+                 : "memory");
+    rx_tail = (uint8_t)(tail + n); /* once: the interrupt sees the room when all are copied */
     return n;
 }
 
@@ -197,13 +212,28 @@ uint16_t board_uart_tx_free(void) { return (uint16_t)(TX_RING - 1 - (uint8_t)(tx
 
 void board_uart_write(const uint8_t *data, uint16_t n)
 {
-    for (uint16_t i = 0; i < n; ++i) {
-        const uint8_t next = (uint8_t)(tx_head + 1);
-        while (next == tx_tail) {
-            /* ring full: the UDRE interrupt drains it (interrupts are on in the main loop) */
+    /* as many bytes as there is room for at a time, 8 cycles a byte (gcc's loop took about 20;
+     * the ring is 256-aligned like the RX ring), published once, then the UDRE interrupt on */
+    while (n != 0) {
+        const uint8_t head = tx_head;
+        const uint8_t room = (uint8_t)(tx_tail - head - 1);
+        if (room == 0) {
+            UCSR0B |= _BV(UDRIE0); /* ring full: the UDRE interrupt drains it (interrupts are on here) */
+            continue;
         }
-        tx_buf[tx_head] = data[i];
-        tx_head = next;
+        const uint8_t k = n < room ? (uint8_t)n : room;
+        volatile uint8_t *dst = tx_buf + head;
+        uint8_t left = k;
+        asm volatile("1: ld __tmp_reg__, Z+\n\t"
+                     "st X, __tmp_reg__\n\t"
+                     "inc %A[dst]\n\t"
+                     "dec %[left]\n\t"
+                     "brne 1b\n\t"
+                     : [dst] "+x"(dst), "+z"(data), [left] "+r"(left)
+                     :
+                     : "memory");
+        tx_head = (uint8_t)(head + k);
+        n = (uint16_t)(n - k);
         UCSR0B |= _BV(UDRIE0);
     }
 }
@@ -253,6 +283,7 @@ void board_idle(void)
         scan_due = 0;
         scan_chunk(); /* interrupts stay on: about 600 cycles */
     }
+    /* sleep enabled once around the loop: a byte that does not wake the app costs the check alone */
     cli();
     while (!wake_app) {
         sleep_enable();
