@@ -81,6 +81,25 @@ def test_telemetry_every_telem_div_steps(fw_frame):
     assert telemetry == [30_000, 70_000]  # after steps 4 and 8 of 9
 
 
+def test_telemetry_waits_one_step_after_hil_ranges(fw_frame):
+    """HIL_TELEMETRY never goes out in the period of a HIL_RANGES (the busiest period would carry both): the
+    due one goes with the next step, once, even if HIL_RANGES came again; the count restarts from there."""
+    fw = fw_frame
+    fw.mav.param_set_send(1, 1, b"TELEM_DIV", 4.0, 9)
+    assert fw.wait_for("PARAM_VALUE").param_index == 22
+    fw.mav.hil_reset_send([0.0, 0.0, 0.0], 0)
+    fw.wait_for("HIL_TELEMETRY")
+    for k in range(10):
+        if k in (3, 4):  # before the due step 3, and before step 4, which sends it anyway
+            fw.mav.hil_ranges_send(10_000 * k, [1000] * 6)
+        fw.mav.hil_sensor_frame_send(*sensor_frame_args(10_000 * k))
+        fw.wait_for("HIL_ACTUATOR", lambda m, k=k: m.time_us == 10_000 * k)
+    fw.mav.heartbeat_send(6, 8, 0, 0, 0)  # a marker: everything before it has been answered
+    fw.wait_for("HIL_FIRMWARE_INFO")
+    telemetry = [m.time_us for m in fw.messages(0.0) if m.get_type() == "HIL_TELEMETRY"]
+    assert telemetry == [40_000, 80_000]  # without the ranges: [30_000, 70_000]
+
+
 def test_param_set_acknowledged_and_range_checked(fw):
     fw.mav.param_set_send(1, 1, b"BETA", 0.5, 9)
     ok = fw.wait_for("PARAM_VALUE")

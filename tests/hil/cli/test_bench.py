@@ -33,7 +33,8 @@ NUMERIC_KEYS = {
     "flash_bytes": (1, 262144), "sram_free_bytes": (0, 8192),
     "link_bytes_per_step_tx": (1, None), "link_bytes_per_step_rx": (1, None), "link_utilization": (0, 1),
     "link_rate_limit_hz": (0, None), "cpu_rate_limit_hz": (0, None), "cpu_rate_limit_loop_hz": (0, None),
-    "cpu_rate_limit_busy_hz": (0, None), "max_rate_hz": (0, None),
+    "cpu_rate_limit_busy_hz": (0, None), "max_rate_hz": (0, None), "busy_cycles_busiest": (1, None),
+    "link_utilization_500000": (0, 1), "link_utilization_1000000": (0, 1),
     "mcap_write_msgs_per_s": (0, None), "mcap_read_msgs_per_s": (0, None), "replay_msgs_per_s": (0, None),
 }
 
@@ -217,6 +218,19 @@ def test_hot_profile_accounts_for_the_awake_cycles(quick):
     shares = [f["share"] for f in hot["functions"]]
     assert all(0 < s <= 1 for s in shares) and sum(shares) <= 1 + 1e-9 and shares == sorted(shares, reverse=True)
     assert any(line["where"].split(":")[0].startswith(("core/", "boards/avr/")) for line in hot["lines"])
+
+
+def test_hot_profiles_the_busiest_period_alone(quick):
+    """--hot also profiles the busiest period by itself (two replays subtracted): its awake cycles are that
+    period's, it is the largest, and the 500000 / 1000000 baud utilisations scale with the baud."""
+    hot = quick["hotspots_busiest"]
+    assert hot["periods"] == 1
+    assert 0.8 * quick["busy_cycles_busiest"] < hot["awake_cycles"] < 1.3 * quick["busy_cycles_busiest"]
+    assert quick["busy_cycles_busiest"] >= quick["busy_cycles_per_step"]
+    assert quick["cpu_rate_limit_busy_hz"] == pytest.approx(16e6 / quick["busy_cycles_busiest"])
+    assert {"__vector_25", "__addsf3"} <= {f["function"] for f in hot["functions"]}
+    assert quick["link_utilization_500000"] == pytest.approx(2 * quick["link_utilization_1000000"])
+    assert quick["link_utilization"] == pytest.approx(quick["link_utilization_500000"])   # the default baud
 
 
 def test_hot_rejects_a_negative_count(capsys):
