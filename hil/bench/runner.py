@@ -20,7 +20,7 @@ from hil.paths import FIRMWARE_ELF
 
 RATE_HZ = 100.0                       # the configured control rate (params.toml CTRL_RATE), the default
 TARGET_RATE_HZ = 400.0                # issue 15: the busiest period must fit a 400 Hz period at 16 MHz
-LINK_BAUDS = (500000, 1000000)        # link utilisation is reported at both
+LINK_BAUDS = (DEFAULT_BAUD, 1_000_000)  # link utilisation is reported at both (params.toml BAUD: 500000)
 SRAM_STATIC_BUDGET = 4096             # firmware/Makefile 'sizes' budget
 FLASH_USABLE = 262144 - 8192          # 256 KiB minus the 8 KiB Mega bootloader
 
