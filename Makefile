@@ -27,7 +27,7 @@ setup:
 build: setup firmware bridge vboard dialect
 
 firmware: setup
-	@$(MAKE) --no-print-directory -C firmware BUILD=$(BUILD) PYTHON=$(PY) avr host sizes
+	@$(MAKE) --no-print-directory -C firmware BUILD=$(BUILD) PYTHON=$(PY) avr host robot sizes
 
 bridge: setup
 	@$(MAKE) --no-print-directory -C tools/simavr_bridge BUILD=$(BUILD)

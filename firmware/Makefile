@@ -1,5 +1,6 @@
 # Firmware build: generated headers, the AVR ELF/HEX, the host binary and the host core library.
 #   make -C firmware BUILD=/abs/build PYTHON=/abs/.venv/bin/python [avr host sizes budget sketch]
+#   make -C firmware ... robot   -> $(BUILD)/robot/mecanum_hil_robot.elf (boards/robot: drivers on pins)
 # Variables: BAUD (250000, 500000, 1000000), AVR_OPT (-O2 or -Os), VARIANT (fault preset, core/fault_inject.h),
 # EXTRA_DEFS (raw -D flags), V=1 (print every command). A variant is built into its own BUILD dir, e.g.
 #   make -C firmware BUILD=/tmp/slow VARIANT=slow_step avr
@@ -69,7 +70,8 @@ AVR_CXX  := avr-g++
 AVR_DIR  := $(BUILD)/avr
 AVR_ELF  := $(AVR_DIR)/mecanum_hil.elf
 AVR_HEX  := $(AVR_DIR)/mecanum_hil.hex
-AVR_SRC  := $(CORE_SRC) $(FW_DIR)/boards/avr/board_avr.cpp $(FW_DIR)/boards/avr/main_avr.cpp
+AVR_SRC  := $(CORE_SRC) $(FW_DIR)/boards/avr/board_avr.cpp $(FW_DIR)/boards/avr/board_hil.cpp \
+            $(FW_DIR)/boards/avr/main_avr.cpp
 # -g: debug info only (flash and code are the same), for hil bench --hot's source lines
 AVR_FLAGS := -mmcu=atmega2560 -DF_CPU=16000000UL -DBAUD=$(BAUD)UL $(AVR_OPT) -g $(COMMON_FLAGS) \
              -fno-exceptions -fno-rtti -fno-threadsafe-statics -ffunction-sections -fdata-sections \
@@ -92,8 +94,8 @@ HOST_LIB_SRC := $(filter-out $(FW_DIR)/core/app.cpp $(FW_DIR)/core/link.cpp,$(CO
 HOST_BIN_OBJ := $(patsubst $(FW_DIR)/%.cpp,$(HOST_DIR)/obj/%.o,$(HOST_BIN_SRC))
 HOST_LIB_OBJ := $(patsubst $(FW_DIR)/%.cpp,$(HOST_DIR)/obj/%.o,$(HOST_LIB_SRC))
 
-.PHONY: all avr host sizes budget sketch gen clean
-all: avr host
+.PHONY: all avr host robot sizes budget sketch gen clean
+all: avr host robot
 
 gen: $(MAV_STAMP) $(PARAMS_H) $(SIN_H)
 
@@ -157,6 +159,44 @@ sizes: $(AVR_ELF)
 budget:
 	@$(PYTHON) $(GEN_TOOL) budget --toml $(PARAMS) --dialect $(DIALECT) --baud $(BAUD)
 
+# ---- robot rules: the AVR board's UART/clock/idle (boards/avr/board_avr.cpp) + boards/robot ----
+ROBOT_DIR := $(BUILD)/robot
+ROBOT_ELF := $(ROBOT_DIR)/mecanum_hil_robot.elf
+ROBOT_HEX := $(ROBOT_DIR)/mecanum_hil_robot.hex
+ROBOT_SRC := $(CORE_SRC) $(FW_DIR)/boards/avr/board_avr.cpp $(FW_DIR)/boards/avr/main_avr.cpp \
+             $(wildcard $(FW_DIR)/boards/robot/*.cpp)
+ROBOT_OBJ := $(patsubst $(FW_DIR)/%.cpp,$(ROBOT_DIR)/obj/%.o,$(ROBOT_SRC)) $(ROBOT_DIR)/obj/boards/avr/fast_float.o
+# the board's name in the flags that the build id covers: the same core gets its own id here
+ROBOT_FLAGS := $(AVR_FLAGS) -I$(FW_DIR)/boards/avr -I$(FW_DIR)/boards/robot
+robot: $(ROBOT_ELF) $(ROBOT_HEX)
+$(ROBOT_DIR)/build_id.h: $(FW_SOURCES) $(GEN_TOOL) FORCE
+	@mkdir -p $(dir $@)
+	@$(PYTHON) $(GEN_TOOL) build-id --out $@ --flags "$(ROBOT_FLAGS) board=robot" $(FW_SOURCES)
+$(ROBOT_DIR)/signing_key.h: FORCE
+	@mkdir -p $(dir $@)
+	@$(SIGNING_GEN)
+$(ROBOT_DIR)/obj/core/signing.o: $(ROBOT_DIR)/signing_key.h
+$(ROBOT_DIR)/obj/%.o: $(FW_DIR)/%.cpp $(MAV_STAMP) $(PARAMS_H) $(SIN_H) $(ROBOT_DIR)/build_id.h
+	@mkdir -p $(dir $@)
+	$(call say,CXX-robot,$<)
+	$(Q)$(call secret_pre,$(KEYED))$(AVR_CXX) $(ROBOT_FLAGS) $(INCLUDES) -I$(ROBOT_DIR) -MMD -MP -c $< -o $@
+	$(call secret_post,$(KEYED),$@)
+$(ROBOT_DIR)/obj/%.o: $(FW_DIR)/%.S
+	@mkdir -p $(dir $@)
+	$(call say,AS-avr,$<)
+	$(Q)avr-gcc -mmcu=atmega2560 -g -MMD -MP -c -x assembler-with-cpp $< -o $@
+$(ROBOT_ELF): $(ROBOT_OBJ)
+	$(call say,LINK,$@)
+	$(Q)$(call secret_pre,$(KEYED))$(AVR_CXX) $(ROBOT_FLAGS) $^ $(AVR_LDFLAGS) -o $@
+	$(call secret_post,$(KEYED),$@)
+	@t=$$(avr-objdump -h $@ | awk '$$2==".text"{print $$3}'); l=$$(avr-objdump -h $@ | awk '$$2==".data"{print $$5}'); \
+	  if [ $$((0x$$t)) -ne $$((0x$$l)) ]; then echo "error: .data LMA 0x$$l != .text size 0x$$t (simavr would load .data wrong)"; exit 1; fi
+$(ROBOT_HEX): $(ROBOT_ELF)
+	$(call say,HEX,$@)
+	$(Q)$(call secret_pre,$(KEYED))avr-objcopy -O ihex -R .eeprom $< $@
+	$(call secret_post,$(KEYED),$@)
+-include $(ROBOT_OBJ:.o=.d)
+
 # ---- host rules ----
 host: $(HOST_BIN) $(HOST_LIB)
 
@@ -181,7 +221,8 @@ SKETCH := $(BUILD)/sketch/mecanum_hil
 sketch: $(MAV_STAMP) $(PARAMS_H) $(SIN_H) $(AVR_DIR)/build_id.h
 	@rm -rf $(SKETCH) && mkdir -p $(SKETCH)/src
 	$(Q)cp $(FW_DIR)/mecanum_hil/mecanum_hil.ino $(SKETCH)/
-	$(Q)cp $(FW_DIR)/core/*.h $(FW_DIR)/core/*.cpp $(FW_DIR)/boards/avr/board_avr.cpp $(AVR_ASM) $(SKETCH)/src/
+	$(Q)cp $(FW_DIR)/core/*.h $(FW_DIR)/core/*.cpp $(FW_DIR)/boards/avr/board_avr.cpp $(FW_DIR)/boards/avr/board_avr.h \
+	  $(FW_DIR)/boards/avr/board_hil.cpp $(AVR_ASM) $(SKETCH)/src/
 	$(Q)cp -r $(GEN)/. $(SKETCH)/src/
 	$(Q)cp $(AVR_DIR)/build_id.h $(AVR_DIR)/signing_key.h $(SKETCH)/src/
 	@echo "sketch ready: arduino-cli compile --fqbn arduino:avr:mega $(SKETCH)"
@@ -194,14 +235,14 @@ sketch-elf: sketch
 	$(Q)$(ROOT)/tools/arduino_build.sh $(SKETCH) $(SKETCH_ELF)
 
 clean:
-	rm -rf $(AVR_DIR) $(HOST_DIR) $(GEN) $(BUILD)/sketch
+	rm -rf $(AVR_DIR) $(HOST_DIR) $(ROBOT_DIR) $(GEN) $(BUILD)/sketch
 
 -include $(AVR_OBJ:.o=.d) $(HOST_BIN_OBJ:.o=.d) $(HOST_LIB_OBJ:.o=.d)
 
 # ---- AVR stage benchmark (firmware/bench/stage_cycles.cpp; run with python -m hil.bench.stage_cycles) ----
 BENCH_ELF := $(AVR_DIR)/stage_cycles.elf
 BENCH_OBJ := $(patsubst $(FW_DIR)/%.cpp,$(AVR_DIR)/obj/%.o,$(filter-out $(FW_DIR)/core/app.cpp $(FW_DIR)/core/link.cpp,$(CORE_SRC)) \
-             $(FW_DIR)/boards/avr/board_avr.cpp $(FW_DIR)/bench/stage_cycles.cpp) \
+             $(FW_DIR)/boards/avr/board_avr.cpp $(FW_DIR)/boards/avr/board_hil.cpp $(FW_DIR)/bench/stage_cycles.cpp) \
              $(AVR_DIR)/obj/boards/avr/fast_float.o
 .PHONY: bench-avr
 bench-avr: $(BENCH_ELF)

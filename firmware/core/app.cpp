@@ -168,14 +168,18 @@ static void on_sensor_frame(App &app, const mavlink_message_t &msg)
     in.sensors.gyro_z = sf.gyro_z;
     in.sensors.heading = sf.heading;
     in.battery_mv = sf.battery_mv;
+    uint16_t range_mm[MH_RANGER_COUNT];
+    const uint8_t board_sensors = board_read_sensors(&in.sensors, &in.battery_mv, range_mm);
+    if (board_sensors & BOARD_RANGES_NEW) ranges_store(app.pipeline.ranges, sf.time_us, range_mm);
 
     float torque[4];
     const uint32_t t0 = board_cycles();
     uint8_t status = pipeline_step(app.pipeline, app.model, in, torque);
     const uint32_t cycles = board_cycles() - t0;
-    board_motor_out(torque);
+    board_motor_out(torque, app.pipeline.duty);
 
     if (app.timing.overrun_pending) status |= HIL_STATUS_OVERRUN;
+    if (board_sensors & BOARD_SENSOR_FAULT) status |= HIL_STATUS_SENSOR_FAULT;
     app.timing.step_cycles = cycles;
     if (cycles > app.timing.step_cycles_max) app.timing.step_cycles_max = cycles;
     send_actuator(app, sf.time_us, torque, app.pipeline.duty, cycles, status);
@@ -242,7 +246,7 @@ static void run_timers(App &app)
     if (failsafe_poll(app.failsafe, now, app.model.period_us, app.model.loss_span_us)) {
         const float zero[4] = {0.0f, 0.0f, 0.0f, 0.0f};
         const int16_t stop[4] = {0, 0, 0, 0};
-        board_motor_out(zero);
+        board_motor_out(zero, stop);
         send_actuator(app, now, zero, stop, 0, HIL_STATUS_LINK_LOSS);
     }
     /* one PARAM_VALUE per iteration, only when it fits without waiting */

@@ -1,7 +1,9 @@
 /* The board layer: free functions the core calls, one implementation per board chosen at
- * link time (boards/avr, boards/host). No virtual dispatch, no #ifdef in the core. */
+ * link time (boards/avr, boards/robot, boards/host). No virtual dispatch, no #ifdef in the core. */
 #pragma once
 #include <stdint.h>
+
+struct SensorSample; /* estimator.h */
 
 /** Bring up clock, UART, timers; called once before anything else. */
 void board_init(void);
@@ -21,8 +23,18 @@ uint32_t board_micros(void);
 uint32_t board_cycles(void);
 /** Rate of board_cycles(), Hz. */
 uint32_t board_cycle_hz(void);
-/** Drive the four wheel motors (N.m, wheel order FL, FR, RL, RR). */
-void board_motor_out(const float torque[4]);
+/** Drive the four wheel motors: torques (N.m) and the signed PWM duties computed from them
+ *  (-255..255), wheel order FL, FR, RL, RR. Boards without motor drivers ignore both. */
+void board_motor_out(const float torque[4], const int16_t duty[4]);
+/** board_read_sensors' result bits. */
+enum : uint8_t {
+    BOARD_SENSORS_READ = 1,  /* *s and *battery_mv hold the board's own readings */
+    BOARD_RANGES_NEW = 2,    /* range_mm holds a new set of the six rangers (65535 = no echo) */
+    BOARD_SENSOR_FAULT = 4,  /* a driver reports a fault (stuck encoder, silent ranger, IMU NAK) */
+};
+/** Sensors read on the board's own pins (boards/robot): overwrite the HIL_SENSOR_FRAME's values
+ *  in *s and *battery_mv and return BOARD_* bits; 0 where the sensors come over the link. */
+uint8_t board_read_sensors(SensorSample *s, uint16_t *battery_mv, uint16_t range_mm[6]);
 /** Sleep until the next interrupt / input / timer tick. */
 void board_idle(void);
 /** Received bytes the app needs before it can do anything with them: board_idle sleeps through

@@ -75,7 +75,19 @@ uint32_t board_cycles(void) { return g_fuzz.time_us * 16u; }
 
 uint32_t board_cycle_hz(void) { return 16000000UL; }
 
-void board_motor_out(const float torque[4]) { (void)torque; }
+void board_motor_out(const float torque[4], const int16_t duty[4])
+{
+    (void)torque;
+    (void)duty;
+}
+
+uint8_t board_read_sensors(SensorSample *s, uint16_t *battery_mv, uint16_t range_mm[6])
+{
+    (void)s;
+    (void)battery_mv;
+    (void)range_mm;
+    return 0; /* sensors come in HIL_SENSOR_FRAME */
+}
 
 void board_idle(void)
 {

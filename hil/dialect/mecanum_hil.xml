@@ -26,6 +26,7 @@
       <entry value="16" name="HIL_STATUS_OVERRUN"><description>The previous step finished after the next frame arrived.</description></entry>
       <entry value="32" name="HIL_STATUS_RANGES_STALE"><description>No ultrasonic frame within RANGE_TIMEOUT: the guard is disarmed.</description></entry>
       <entry value="64" name="HIL_STATUS_DUTY_SATURATED"><description>At least one wheel's duty is at +-255: the motor cannot give the torque asked for.</description></entry>
+      <entry value="128" name="HIL_STATUS_SENSOR_FAULT"><description>Robot board (sensors on pins): a driver reports a fault this step (an encoder channel stuck while the other moves, a ranger that never echoed, the IMU not answering on I2C).</description></entry>
     </enum>
     <enum name="HIL_CONTROLLER">
       <entry value="0" name="HIL_CONTROLLER_H2"><description>H2: Lambda_hat frozen at the nominal parameters.</description></entry>

@@ -1,11 +1,14 @@
 /* ATmega2560 board on bare avr-libc: USART0 with interrupt-driven rings, Timer1 as the
- * 32-bit cycle counter, idle sleep until there is work for the app, SRAM painting at boot. */
+ * 32-bit cycle counter, idle sleep until there is work for the app, SRAM painting at boot.
+ * Shared by the HIL board (board_hil.cpp: sensors over the link) and boards/robot (drivers on
+ * pins): each brings its own board_init (calling avr_board_init), motor output and name. */
 #include <avr/interrupt.h>
 #include <avr/io.h>
 #include <avr/sleep.h>
 #include <stddef.h>
 #include <util/atomic.h>
 #include "board.h"
+#include "board_avr.h"
 
 #ifndef BAUD
 #define BAUD 500000UL
@@ -143,7 +146,7 @@ ISR(TIMER1_OVF_vect)
 
 static void scan_chunk(void);
 
-void board_init(void)
+void avr_board_init(void)
 {
     cli();
     if (boot_magic == BOOT_MAGIC) ++boot_counter;
@@ -240,11 +243,6 @@ uint32_t board_micros(void)
 
 uint32_t board_cycle_hz(void) { return F_CPU; }
 
-void board_motor_out(const float torque[4])
-{
-    (void)torque; /* HIL: torques go to the rig over the link; no motor driver is wired */
-}
-
 void board_idle(void)
 {
     /* sleep through TX byte interrupts; return when an ISR flagged work (a received byte,
@@ -322,9 +320,3 @@ uint16_t board_stack_high_water(void)
 uint16_t board_sram_static(void) { return (uint16_t)(&__bss_end - &__data_start); }
 
 uint32_t board_boot_count(void) { return boot_counter; }
-
-void board_sensor_time(uint32_t time_us) { (void)time_us; }
-
-uint8_t board_should_exit(void) { return 0; }
-
-const char *board_name(void) { return "avr"; }
