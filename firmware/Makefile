@@ -196,6 +196,20 @@ $(ROBOT_HEX): $(ROBOT_ELF)
 	$(Q)$(call secret_pre,$(KEYED))avr-objcopy -O ihex -R .eeprom $< $@
 	$(call secret_post,$(KEYED),$@)
 -include $(ROBOT_OBJ:.o=.d)
+# the robot board's drivers without the core app (tests/firmware/programs/robot_drivers.cpp)
+ROBOT_DRIVERS_ELF := $(ROBOT_DIR)/robot_drivers.elf
+ROBOT_DRIVERS_OBJ := $(ROBOT_DIR)/obj/tests/robot_drivers.o $(ROBOT_DIR)/obj/boards/avr/board_avr.o \
+                     $(patsubst $(FW_DIR)/%.cpp,$(ROBOT_DIR)/obj/%.o,$(wildcard $(FW_DIR)/boards/robot/*.cpp))
+.PHONY: robot-drivers
+robot-drivers: $(ROBOT_DRIVERS_ELF)
+$(ROBOT_DIR)/obj/tests/%.o: $(ROOT)/tests/firmware/programs/%.cpp $(MAV_STAMP) $(PARAMS_H) $(SIN_H) $(ROBOT_DIR)/build_id.h
+	@mkdir -p $(dir $@)
+	$(call say,CXX-robot,$<)
+	$(Q)$(AVR_CXX) $(ROBOT_FLAGS) $(INCLUDES) -I$(ROBOT_DIR) -MMD -MP -c $< -o $@
+$(ROBOT_DRIVERS_ELF): $(ROBOT_DRIVERS_OBJ)
+	$(call say,LINK,$@)
+	$(Q)$(AVR_CXX) $(ROBOT_FLAGS) $^ $(AVR_LDFLAGS) -o $@
+-include $(ROBOT_DRIVERS_OBJ:.o=.d)
 
 # ---- host rules ----
 host: $(HOST_BIN) $(HOST_LIB)

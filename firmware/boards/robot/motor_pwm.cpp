@@ -15,14 +15,14 @@ void motor_pwm_init(void)
     MOTOR1_PWM_DDR |= _BV(MOTOR1_PWM_BIT);
     MOTOR2_PWM_DDR |= _BV(MOTOR2_PWM_BIT);
     MOTOR3_PWM_DDR |= _BV(MOTOR3_PWM_BIT);
-    OCR2A = OCR2B = OCR0B = 0;
-    OCR3A = 0;
     TCCR2A = _BV(WGM21) | _BV(WGM20); /* Fast PWM 8-bit, outputs off */
     TCCR2B = _BV(CS22);               /* Timer2: clk/64 */
     TCCR0A = _BV(WGM01) | _BV(WGM00);
     TCCR0B = _BV(CS01) | _BV(CS00);   /* Timer0: clk/64 */
     TCCR3A = _BV(WGM30);              /* mode 5: Fast PWM 8-bit */
     TCCR3B = _BV(WGM32) | _BV(CS31) | _BV(CS30);
+    OCR2A = OCR2B = OCR0B = 0; /* after the modes: simavr warns about OCR writes in normal mode */
+    OCR3A = 0;
 }
 
 void motor_pwm_set(const int16_t duty[4])

@@ -33,7 +33,6 @@ static volatile uint8_t state, group, listening, fresh;
 static volatile uint8_t rose[3], fell[3];
 static volatile uint32_t rise_at[3], fall_at[3];
 static uint32_t trig_at, due;
-static uint16_t set_mm[6];
 static uint32_t set_cycles[6];
 static uint8_t set_dead;
 
@@ -86,6 +85,8 @@ ISR(TIMER5_CAPT_vect)
 
 void ranger_pcint(uint8_t level, uint32_t cycle) { echo_edge(2, level ? 1 : 0, cycle); }
 
+/* The group's listening time is over: its three widths (0: no fall seen) into the set; the
+ * conversion to mm waits for ranger_read (divisions have no place in an interrupt). */
 static void finish_group(void)
 {
     listening = 0;
@@ -93,26 +94,17 @@ static void finish_group(void)
     TIMSK5 &= (uint8_t)~_BV(ICIE5);
     for (uint8_t k = 0; k < 3; ++k) {
         const uint8_t r = (uint8_t)(group + 2 * k);
-        uint16_t mm = (uint16_t)MH_RANGE_NO_ECHO;
-        uint32_t w = 0;
         if (!rose[k]) set_dead = 1; /* the part always answers, with a long pulse if nothing came back */
-        else if (fell[k]) {
-            w = fall_at[k] - rise_at[k];
-            const uint32_t m = CYCLES_TO_MM(w);
-            if (m <= MH_RANGE_MAX_MM) mm = (uint16_t)(m < MH_RANGE_MIN_MM ? MH_RANGE_MIN_MM : m);
-        }
-        set_mm[r] = mm;
-        set_cycles[r] = w;
+        set_cycles[r] = rose[k] && fell[k] ? fall_at[k] - rise_at[k] : 0;
     }
     if (group == 1) { /* both groups measured: publish the set */
-        for (uint8_t i = 0; i < 6; ++i) {
-            robot_range_mm[i] = set_mm[i];
-            robot_echo_cycles[i] = set_cycles[i];
-        }
+        for (uint8_t i = 0; i < 6; ++i) robot_echo_cycles[i] = set_cycles[i];
         ++robot_range_sets;
         fresh = 1;
-        if (set_dead) robot_faults |= ROBOT_FAULT_RANGER_DEAD;
-        if (set_dead) robot_faults_seen |= ROBOT_FAULT_RANGER_DEAD;
+        if (set_dead) {
+            robot_faults |= ROBOT_FAULT_RANGER_DEAD;
+            robot_faults_seen |= ROBOT_FAULT_RANGER_DEAD;
+        }
         set_dead = 0;
     }
     group ^= 1;
@@ -182,16 +174,23 @@ void ranger_init(void)
     }
 }
 
+uint16_t ranger_cycles_to_mm(uint32_t w)
+{
+    if (w == 0) return (uint16_t)MH_RANGE_NO_ECHO;
+    const uint32_t m = CYCLES_TO_MM(w);
+    if (m > MH_RANGE_MAX_MM) return (uint16_t)MH_RANGE_NO_ECHO;
+    return (uint16_t)(m < MH_RANGE_MIN_MM ? MH_RANGE_MIN_MM : m);
+}
+
 uint8_t ranger_read(uint16_t out[6])
 {
-    uint8_t got = 0;
+    uint32_t w[6];
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
     {
-        if (fresh) {
-            for (uint8_t i = 0; i < 6; ++i) out[i] = robot_range_mm[i];
-            fresh = 0;
-            got = 1;
-        }
+        if (!fresh) return 0;
+        fresh = 0;
+        for (uint8_t i = 0; i < 6; ++i) w[i] = robot_echo_cycles[i];
     }
-    return got;
+    for (uint8_t i = 0; i < 6; ++i) robot_range_mm[i] = out[i] = ranger_cycles_to_mm(w[i]);
+    return 1;
 }

@@ -29,13 +29,15 @@ void encoder_pcint(uint8_t pins, uint8_t changed);
 
 /* ranger.cpp */
 extern "C" {
-extern volatile uint16_t robot_range_mm[6];  /* last complete set (65535 = no echo) */
+extern volatile uint16_t robot_range_mm[6];  /* last set ranger_read returned (65535 = no echo) */
 extern volatile uint32_t robot_echo_cycles[6]; /* echo widths of the last set, cycles (0: none) */
 extern volatile uint16_t robot_range_sets;   /* complete sets measured (wraps) */
 }
 void ranger_init(void);
 /** Copies the newest complete set into out and returns 1 if it was not returned before. */
 uint8_t ranger_read(uint16_t out[6]);
+/** An echo width in cycles as range_mm (the part's 58 us per cm; 0 or beyond RANGE_MAX_MM: 65535). */
+uint16_t ranger_cycles_to_mm(uint32_t w);
 /** PCINT0's share for the rangers: echo line 2 changed to level (nonzero = high), stamped at cycle. */
 void ranger_pcint(uint8_t level, uint32_t cycle);
 
