@@ -156,4 +156,4 @@ def test_battery_through_the_divider(rig_exe, mv):
     adc = struct.unpack("<H", res.peeks[1])[0]
     assert adc == mv * 1023 // 5000                     # simavr 1.6 scales by 1023 (the chip: 1024): PINMAP.md
     assert batt == adc * 15000 // 1024                  # the firmware's: 5 V reference, divider 3
-    assert abs(batt - 3 * mv) <= 15
+    assert abs(batt - 3 * mv) <= 30                     # one LSB (14.6 mV) plus simavr's 1023/1024
