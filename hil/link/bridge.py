@@ -165,6 +165,15 @@ class BridgeClient:
         self._stderr.seek(max(0, size - limit))
         return self._stderr.read().decode(errors="replace").strip()
 
+    def request(self, data: bytes, reply_size: int = 0, flush: bool = True) -> bytes:
+        """Send a raw request (e.g. hil.link.pins' G/E/S/O) and read reply_size bytes of its reply."""
+        self._send(data, flush=flush or reply_size > 0)
+        return self._read(reply_size) if reply_size else b""
+
+    def read_more(self, n: int) -> bytes:
+        """The next n bytes of a reply whose length its head gave."""
+        return self._read(n) if n else b""
+
     # -- plumbing ------------------------------------------------------------
     def _send(self, data: bytes, flush: bool = True) -> None:
         try:

@@ -12,12 +12,12 @@ AVRCC  := avr-gcc
 AVRFLAGS := -mmcu=atmega2560 -DF_CPU=16000000UL -Os -g -Wall -std=gnu99
 
 BRIDGE := $(OUT)/simavr_bridge
-TESTFW := $(OUT)/testfw_echo.elf $(OUT)/testfw_rxstamp.elf $(OUT)/testfw_notick.elf $(OUT)/testfw_wake.elf
+TESTFW := $(OUT)/testfw_echo.elf $(OUT)/testfw_rxstamp.elf $(OUT)/testfw_notick.elf $(OUT)/testfw_wake.elf $(OUT)/testfw_pins.elf
 
 all: $(BRIDGE) $(TESTFW)
 
-$(BRIDGE): simavr_bridge.c | $(OUT)
-	$(CC) $(CFLAGS) -o $@ $< $(SIMAVR)
+$(BRIDGE): simavr_bridge.c pins.c pins.h | $(OUT)
+	$(CC) $(CFLAGS) -o $@ simavr_bridge.c pins.c $(SIMAVR)
 
 $(OUT)/testfw_echo.elf: testfw/echo.c | $(OUT)
 	$(AVRCC) $(AVRFLAGS) -o $@ $<
@@ -30,6 +30,9 @@ $(OUT)/testfw_rxstamp.elf: testfw/echo.c | $(OUT)
 
 $(OUT)/testfw_wake.elf: testfw/echo.c | $(OUT)
 	$(AVRCC) $(AVRFLAGS) -DRX_STAMP -DWAKE_PERIOD=48 -o $@ $<
+
+$(OUT)/testfw_pins.elf: testfw/pins.c | $(OUT)
+	$(AVRCC) $(AVRFLAGS) -o $@ $<
 
 $(OUT):
 	mkdir -p $@

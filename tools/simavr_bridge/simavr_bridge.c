@@ -18,6 +18,8 @@
 #include <sim_elf.h>
 #include <sim_irq.h>
 
+#include "pins.h"
+
 #define BRIDGE_VERSION 1
 #define EXIT_USAGE 2    /* bad arguments or firmware file: one line on stderr */
 #define EXIT_PROTOCOL 3 /* malformed request on stdin */
@@ -120,6 +122,13 @@ static void flush_reply(bridge_t *br) {
   if (br->reply.len && fwrite(br->reply.data, 1, br->reply.len, stdout) != br->reply.len) exit(1);
   if (fflush(stdout) != 0) exit(1); /* the rig went away */
   br->reply.len = 0;
+}
+
+/* pins.c's replies go out through the bridge's reply buffer. */
+static void pins_reply(const void *data, size_t n, void *ctx) {
+  bridge_t *br = ctx;
+  buf_put(&br->reply, data, n);
+  flush_reply(br);
 }
 
 /* Set once the MCU is up: before that the bridge reports errors itself, in one line. */
@@ -462,6 +471,8 @@ int main(int argc, char **argv) {
   avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON), on_uart_xon, &br);
   avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF), on_uart_xoff, &br);
 
+  pins_t *pins = pins_new(avr, read_exact, pins_reply, &br);
+
   static char outbuf[1 << 16];
   setvbuf(stdout, outbuf, _IOFBF, sizeof outbuf);
 
@@ -499,6 +510,7 @@ int main(int argc, char **argv) {
         br.rx_queue.head = br.rx_queue.len = 0;
         br.xoff = 0;
         br.calls.active = -1;
+        pins_after_reset(pins);
         put_u8(r, 'x');
         put_le(r, avr->cycle, 8);
         flush_reply(&br);
@@ -523,7 +535,8 @@ int main(int argc, char **argv) {
       case 'C': /* call counts of --count-calls (n = 0 without it) */
         reply_counts(&br);
         break;
-      default: die_protocol("unknown request", op);
+      default:
+        if (!pins_request(pins, op)) die_protocol("unknown request", op); /* G E S O: pins.c */
     }
   }
   if (profile) write_profile(&br, profile);
