@@ -11,6 +11,7 @@ from pathlib import Path
 REPO_ROOT = Path(__file__).resolve().parent.parent
 BUILD_DIR = REPO_ROOT / "build"
 FIRMWARE_ELF = BUILD_DIR / "avr" / "mecanum_hil.elf"           # the AVR build (simavr, check, replay)
+ROBOT_ELF = BUILD_DIR / "robot" / "mecanum_hil_robot.elf"       # the robot board's build (drivers on pins: --io pins)
 FIRMWARE_HEX = BUILD_DIR / "avr" / "mecanum_hil.hex"           # what hil flash programs into a board
 HOST_BINARY = BUILD_DIR / "host" / "mecanum_hil_host"          # the host build on a pty
 BRIDGE_BINARY = BUILD_DIR / "tools" / "simavr_bridge"          # the lockstep simavr runner

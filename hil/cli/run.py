@@ -49,6 +49,10 @@ def add_session_arguments(p: argparse.ArgumentParser) -> None:
                    help="the robot profile's parameters (default plant/robot.toml; copy it to change values)")
     p.add_argument("--param", action="append", metavar="NAME=VALUE",
                    help="set a controller parameter of firmware/params.toml (repeatable)")
+    p.add_argument("--io", default="serial", choices=("serial", "pins"),
+                   help="serial: the plant's sensors reach the firmware as MAVLink frames (and a real board's "
+                        "way); pins: under simavr the robot board's drivers read them on their pins "
+                        "(needs --target sim --profile robot; default firmware build/robot/mecanum_hil_robot.elf)")
     p.add_argument("--firmware", type=Path, default=None, help="AVR ELF for --target sim (default build/avr/mecanum_hil.elf)")
     p.add_argument("--host-binary", type=Path, default=None, help="host build for --target host")
     mode = p.add_mutually_exclusive_group()
@@ -104,7 +108,8 @@ def config_from_args(args) -> SessionConfig:
         host_binary=args.host_binary, params=parse_assignments(args.param, table), timeout_s=args.timeout, handshake_timeout_s=args.timeout,
         reset_on_open=not args.no_reset, faults=list(args.fault), signing_key=args.signing_key,
         float64_twin=not args.no_float64_twin, verdict=verdict_from_args(args),
-        overwrite=getattr(args, "overwrite", False), profile=args.profile, robot_toml=args.robot_toml)
+        overwrite=getattr(args, "overwrite", False), profile=args.profile, robot_toml=args.robot_toml,
+        io=getattr(args, "io", "serial"))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -19,6 +19,7 @@ STATUS_LINK_LOSS = int(HilStatus.LINK_LOSS)   # from the dialect (plant.wire)
 SCENARIOS = ("rect", "triangle", "field")
 CONTROLLERS = CONTROLLER_NAMES                 # h2, ah2 -> HIL_CONTROLLER values, from the dialect
 VARIATIONS = ("none", "const", "step", "sin")
+IO_MODES = ("serial", "pins")
 
 __all__ = ["SessionConfig", "DEFAULT_ELF", "DEFAULT_HOST", "REPO_ROOT", "STATUS_LINK_LOSS", "SCENARIOS",
            "CONTROLLERS", "VARIATIONS"]
@@ -53,6 +54,7 @@ class SessionConfig:
     verdict: VerdictCriteria = field(default_factory=VerdictCriteria)   # when the session passes
     profile: str = "paper"               # plant profile: paper (the ideal robot) or robot (Table 6's parts)
     robot_toml: Path | None = None       # the robot profile's parameter file (default plant/robot.toml)
+    io: str = "serial"                   # serial: sensors over the link; pins: on the robot board's pins (sim only)
 
     def validate(self, table: ParamTable) -> None:
         """Reject unknown names, out-of-range numbers and unusable files with a message that says what to do."""
@@ -78,6 +80,10 @@ class SessionConfig:
         for name, value in self.params.items():
             table.check(name, value)
         checks.one_rate_one_controller(self.params, self.rate_hz, CONTROLLERS[self.controller])
+        if self.io == "pins" and self.elf is None:      # pins mode runs the robot board's build
+            from ..paths import ROBOT_ELF
+
+            self.elf = ROBOT_ELF
         if self.kind == "sim":
             checks.regular_file(self.elf or DEFAULT_ELF, "--firmware", "firmware ELF")
         if self.kind == "host":
@@ -85,6 +91,14 @@ class SessionConfig:
         if self.signing_key is not None:
             checks.regular_file(self.signing_key, "--signing-key", "signing key",
                                 "create one with 'python -m hil.signing keygen FILE'")
+        if self.io not in IO_MODES:
+            raise ConfigError(f"unknown --io '{self.io}'", "choose serial or pins")
+        if self.io == "pins":
+            if self.kind != "sim":
+                raise ConfigError("--io pins needs --target sim (the bridge drives the firmware's pins)",
+                                  "use --target sim, or --io serial to run a real board")
+            if self.profile != "robot":
+                raise ConfigError("--io pins needs --profile robot (motors driven by PWM duties)", "add --profile robot")
         self.verdict.validate()
 
     @property

@@ -81,6 +81,7 @@ class Session:
         link = open_link(cfg.target, elf=cfg.elf or DEFAULT_ELF, host_binary=cfg.host_binary or DEFAULT_HOST,
                          baud=cfg.baud, clock="monotonic" if cfg.is_realtime else "frame",
                          reset_on_open=cfg.reset_on_open, boot_delay_s=cfg.boot_delay_s)
+        self.raw_link = link
         if cfg.kind == "host" and not cfg.is_realtime:     # the host build fed in lockstep: on session time
             link = SessionClockLink(link)
         # one tap at the firmware's end of the wire (inside the faults), like pyserial's spy://
@@ -166,6 +167,10 @@ class Session:
                 self._log(2 if came else 3, f"live view: {'a viewer subscribed' if came else 'no viewer'} "
                                             f"on {self.live.url}; starting")
             prepare(self.port, self.table, world.initial_pose(), self._writer())
+            if cfg.io == "pins":                 # the robot's parts on the firmware's pins (hil.session.pins)
+                from .pins import open_pin_world
+
+                world = open_pin_world(world, self.raw_link, self._writer())
             self.loop.run(world, wall0)
             telem_div = int({**self.table.defaults(), **cfg.params}.get("TELEM_DIV", 10))
             result = build_result(cfg, world=world, port=self.port, steps=self.steps, agreement=self.agreement,

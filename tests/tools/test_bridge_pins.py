@@ -17,6 +17,7 @@ from hil.link import pins as P
 from hil.link.bridge import BridgeClient, BridgeConfig
 from hil.link.errors import BridgeDied
 from hil.paths import TEST_FIRMWARE_DIR, make_bridge
+from plant.pin_signals import adc_code
 
 PINS_FW = TEST_FIRMWARE_DIR / "testfw_pins.elf"
 F = 16_000_000
@@ -279,16 +280,20 @@ def rng_gap(v):
 
 
 def test_adc_reads_the_millivolts_sent():
+    """Each channel converts its own millivolts, as plant.pin_signals.adc_code says simavr 1.6 does
+    (floor(mv * 1023 / 5000) against AVcc; the chip divides by 1024)."""
     rig = Rig()
-    s = P.StateRecords()
-    s.adc_mv(0, 2000)
-    s.adc_mv(3, 3300)
-    rig.state(s)
-    ch0 = struct.unpack("<H", rig.command(b"A\x00", 2))[0]
-    ch3 = struct.unpack("<H", rig.command(b"A\x03", 2))[0]
+    got = []
+    for mv0, mv3 in ((2000, 3300), (259, 4999), (0, 5000), (1739, 1)):
+        s = P.StateRecords()
+        s.adc_mv(0, mv0)
+        s.adc_mv(3, mv3)
+        rig.state(s)
+        got.append((struct.unpack("<H", rig.command(b"A\x00", 2))[0], struct.unpack("<H", rig.command(b"A\x03", 2))[0],
+                    adc_code(mv0), adc_code(mv3)))
     rig.close()
-    assert abs(ch0 - 2000 * 1024 / 5000) <= 1
-    assert abs(ch3 - 3300 * 1024 / 5000) <= 1
+    assert all(c0 == w0 and c3 == w3 for c0, c3, w0, w3 in got), got
+    assert got[0][:2] == (409, 675)
 
 
 def test_adc_above_channel_7_is_refused():
