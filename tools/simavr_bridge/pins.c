@@ -69,10 +69,13 @@ typedef struct {
   uint32_t range_um; /* what the next echo will say; RANGE_TIMEOUT / RANGE_SILENT */
 } ranger_t;
 
+/* A watched register: the hook sits in front of the register's own write handler (chained by hand:
+ * simavr 1.6's write muxer has only a handful of slots, "Too many shared IO registers"). */
 typedef struct {
   pins_t *ps;
   uint8_t id;
-  int write_through; /* no other handler on this address: the hook stores the byte itself */
+  avr_io_write_t prev; /* the handler that was there (the timer's), or NULL: store the byte */
+  void *prev_param;
 } reg_watch_t;
 
 typedef struct {
@@ -275,7 +278,8 @@ static void on_trig_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
 
 static void on_reg_write(struct avr_t *avr, avr_io_addr_t addr, uint8_t v, void *param) {
   reg_watch_t *w = param;
-  if (w->write_through) avr_core_watch_write(avr, addr, v);
+  if (w->prev) w->prev(avr, addr, v, w->prev_param);
+  else avr_core_watch_write(avr, addr, v);
   log_event(w->ps, EV_REG, w->id, v);
 }
 
@@ -402,8 +406,10 @@ static void configure(pins_t *ps, int op) {
         if (addr < 32 || addr > avr->ioend || addr - 32 >= MAX_IOs) protocol_error("watched register outside the I/O space");
         reg_watch_t *w = &ps->reg[ps->n_reg];
         w->ps = ps, w->id = (uint8_t)ps->n_reg++;
-        w->write_through = avr->io[addr - 32].w.c == NULL;
-        avr_register_io_write(avr, addr, on_reg_write, w);
+        w->prev = avr->io[addr - 32].w.c;
+        w->prev_param = avr->io[addr - 32].w.param;
+        avr->io[addr - 32].w.c = on_reg_write;
+        avr->io[addr - 32].w.param = w;
         p += 2;
         break;
       }
