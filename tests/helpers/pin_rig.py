@@ -47,6 +47,7 @@ class RigRun:
     peeks: list[bytes] = field(default_factory=list)
     cycle: int = 0
     slept: int = 0
+    stats: list[tuple[int, int, int]] = field(default_factory=list)
 
     def events(self, kind: str) -> list[list[str]]:
         return [ln.split()[1:] for ln in self.lines if ln.split()[0] == kind]
@@ -78,6 +79,10 @@ class PinRig:
     def run(self, cycle: int) -> None:
         self.cmds.append(f"run {cycle}")
 
+    def stats(self, reset: bool = False) -> None:
+        """stats_reset, or stats (answered as RigRun.stats: awake cycles, longest interrupts-off stretch)."""
+        self.cmds.append("stats_reset" if reset else "stats")
+
     def poke(self, name: str, data: bytes, offset: int = 0) -> None:
         self.cmds.append(f"poke {self.sym[name] + offset} {data.hex()}")
 
@@ -106,6 +111,9 @@ class PinRig:
             elif ln.startswith("at "):
                 _, c, s = ln.split()
                 res.cycle, res.slept = int(c), int(s)
+            elif ln.startswith("stats "):
+                _, aw, mx, pc = ln.split()
+                res.stats.append((int(aw), int(mx), int(pc, 16)))
             elif ln.startswith("crashed"):
                 raise FirmwareTestError(f"the AVR crashed: {ln}")
         return res

@@ -24,8 +24,6 @@ void encoder_init(void);
 /** Counts now (atomic copy) and ROBOT_FAULT_ENC_STUCK when a wheel had >= 4 edges on one channel and
  *  none on the other since the last call. */
 uint8_t encoder_read(int32_t out[4]);
-/** PCINT0's share for the encoders: the B channels that changed (pins = PINB read at entry). */
-void encoder_pcint(uint8_t pins, uint8_t changed);
 
 /* ranger.cpp */
 extern "C" {

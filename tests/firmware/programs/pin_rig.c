@@ -7,6 +7,9 @@
  *   adc CH MV               ADC channel CH input in mV (AVcc = 5000 mV)
  *   poke ADDR HEX           data-space bytes;  peek ADDR N -> "peek HEX"
  *   run CYCLE               run until the cycle is reached -> "at CYCLE SLEPT"
+ *   stats                   -> "stats AWAKE MAX_CLI MAX_CLI_PC": cycles awake, and the longest stretch of
+ *                           cycles run with interrupts disabled (ISR bodies included) and where it began
+ *   stats_reset             start both figures again
  * Events printed while running: "trig I RISE FALL", "twi S ADDR" / "twi W BYTE" / "twi R BYTE" /
  * "twi P" (start, written, read, stop), "echo LINE V CYCLE".
  * A test fixture, not the rig: the bridge's pin side lives in tools/simavr_bridge. */
@@ -131,14 +134,26 @@ static avr_cycle_count_t on_target(avr_t *a, avr_cycle_count_t when, void *param
     return a->cycle + 1;
 }
 
+/* interrupts-off stretches: simavr 1.6 runs one instruction per avr_run (run_cycle_limit 1) */
+static uint64_t cli_since, cli_max, cli_max_pc, cli_pc, stats_cycle0, stats_slept0;
+static int cli_on;
+
 static void run_to(uint64_t target)
 {
     avr_cycle_timer_register(avr, target > avr->cycle ? target - avr->cycle : 1, on_target, NULL);
     while (avr->cycle < target) {
+        const uint32_t pc = avr->pc;
+        const uint64_t c0 = avr->cycle;
         const int st = avr_run(avr);
         if (st == cpu_Done || st == cpu_Crashed) {
             printf("crashed %d\n", st);
             break;
+        }
+        const int off = !avr->sreg[S_I] && st == cpu_Running;
+        if (off && !cli_on) cli_on = 1, cli_since = c0, cli_pc = pc;
+        if (!off && cli_on) {
+            cli_on = 0;
+            if (c0 - cli_since > cli_max) cli_max = c0 - cli_since, cli_max_pc = cli_pc;
         }
     }
     avr_cycle_timer_cancel(avr, on_target, NULL);
@@ -215,6 +230,11 @@ int main(int argc, char **argv)
         } else if (!strcmp(cmd, "run") && sscanf(line, "run %llu", &a) == 1) {
             run_to(a);
             printf("at %llu %llu\n", (unsigned long long)avr->cycle, (unsigned long long)slept);
+        } else if (!strcmp(cmd, "stats")) {
+            printf("stats %llu %llu 0x%llx\n", (unsigned long long)(avr->cycle - stats_cycle0 - (slept - stats_slept0)),
+                   (unsigned long long)cli_max, (unsigned long long)cli_max_pc);
+        } else if (!strcmp(cmd, "stats_reset")) {
+            stats_cycle0 = avr->cycle, stats_slept0 = slept, cli_max = 0, cli_on = 0;
         } else if (!strcmp(cmd, "quit")) {
             break;
         } else {
