@@ -70,6 +70,7 @@ ISR(TIMER4_CAPT_vect)
     const uint32_t now = board_cycles();
     const uint8_t rising = TCCR4B & _BV(ICES4);
     TCCR4B ^= _BV(ICES4); /* the other edge next */
+    TIFR4 = _BV(ICF4); /* the chip may flag a capture when ICES changes */
     echo_edge(0, rising, now - (uint16_t)(tc - icr));
 }
 
@@ -80,6 +81,7 @@ ISR(TIMER5_CAPT_vect)
     const uint32_t now = board_cycles();
     const uint8_t rising = TCCR5B & _BV(ICES5);
     TCCR5B ^= _BV(ICES5);
+    TIFR5 = _BV(ICF5); /* the chip may flag a capture when ICES changes */
     echo_edge(1, rising, now - (uint16_t)(tc - icr));
 }
 
