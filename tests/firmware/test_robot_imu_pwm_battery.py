@@ -157,3 +157,23 @@ def test_battery_through_the_divider(rig_exe, mv):
     assert adc == mv * 1023 // 5000                     # simavr 1.6 scales by 1023 (the chip: 1024): PINMAP.md
     assert batt == adc * 15000 // 1024                  # the firmware's: 5 V reference, divider 3
     assert abs(batt - 3 * mv) <= 30                     # one LSB (14.6 mV) plus simavr's 1023/1024
+
+
+def test_imu_absent_at_boot_is_configured_when_it_answers(rig_exe):
+    """The part NAKs at boot (not up yet): the first read reports the fault, and the next read, with the
+    part answering, writes UNIT_SEL and OPR_MODE before its data read."""
+    rig = PinRig(rig_exe)
+    healthy_rangers(rig)
+    rig.imu_nak(True)
+    rig.command(CMD_READ, 1, 200_000)
+    rig.peek("t_result", 1)
+    rig.imu_nak(False)
+    rig.command(CMD_READ, 2, 400_000)
+    rig.peek("t_result", 1)
+    res = rig.go()
+    fault = BOARD_SENSORS_READ | BOARD_SENSOR_FAULT
+    assert res.peeks[0][0] & fault == fault and res.peeks[1][0] & fault == BOARD_SENSORS_READ
+    log = twi_log(res)
+    acked = [t for t in log if t[0] == "W"]
+    assert acked[:4] == [("W", "3b"), ("W", "01"), ("W", "3d"), ("W", "08")]
+    assert acked[4] == ("W", "08") and log[-1] == ("P",)

@@ -128,11 +128,22 @@ static void note(uint8_t x)
     robot_faults_seen |= f;
 }
 
-static void write_reg(uint8_t reg, uint8_t value)
+static uint8_t configured; /* UNIT_SEL and OPR_MODE acknowledged */
+
+static uint8_t write_reg(uint8_t reg, uint8_t value)
 {
     const uint8_t w[2] = {reg, value};
     start(w, 2, 0);
-    note(wait());
+    const uint8_t x = wait();
+    note(x);
+    return x == X_DONE;
+}
+
+/* The part answers only ~650 ms after power-on: until both writes are acknowledged each read first
+ * tries them again (its default units would otherwise be m/s^2, not mg). */
+static void configure(void)
+{
+    configured = write_reg(REG_UNIT_SEL, UNIT_SEL_MG) && write_reg(REG_OPR_MODE, OPR_MODE_IMU);
 }
 
 void imu_init(void)
@@ -140,13 +151,13 @@ void imu_init(void)
     PORTD |= _BV(0) | _BV(1); /* SCL, SDA: the internal pull-ups (the module has its own too) */
     TWSR = 0;                 /* prescaler 1 */
     TWBR = TWBR_400K;
-    write_reg(REG_UNIT_SEL, UNIT_SEL_MG);
-    write_reg(REG_OPR_MODE, OPR_MODE_IMU);
+    configure();
 }
 
 void imu_start_read(void)
 {
     if (xfer == X_BUSY) return;
+    if (!configured) configure();
     const uint8_t reg = REG_ACC_DATA;
     start(&reg, 1, READ_LEN);
 }
