@@ -1,0 +1,44 @@
+"""The robot board's ELF in the loop (hil run --io pins, robot profile): its drivers read the rig's encoder
+edges, rangers, BNO055 and battery on their pins and drive the motors by PWM; the session passes its verdict,
+the firmware names its board, commands duties, and reports no sensor fault once the rig has declared its parts."""
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+from helpers.firmware import BUILD, build_firmware
+
+ROBOT_ELF = BUILD / "robot" / "mecanum_hil_robot.elf"
+SENSOR_FAULT = 128
+STARTUP_US = 100_000     # the rig declares the parts after the handshake: the first set of pings (and the
+                         # IMU's boot writes) may fall before that and are reported as faults
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    from hil.session import Session, SessionConfig
+
+    build_firmware(BUILD, "robot")
+    folder = tmp_path_factory.mktemp("robot")
+    elf = folder / "robot.elf"
+    shutil.copy(ROBOT_ELF, elf)
+    path = folder / "run.mcap"
+    result = Session(SessionConfig(target="sim", scenario="field", controller="ah2", duration_s=2.0, record=path,
+                                   elf=elf, profile="robot", io="pins")).run()
+    assert result.ok, result.failure
+    return path
+
+
+def test_robot_board_in_the_loop(recording):
+    from hil.record import open_recording
+
+    rec = open_recording(recording)
+    info = [m for _, _, _, m in rec.iter_messages(["/mavlink/rx/HIL_FIRMWARE_INFO"])]
+    act = [m for _, _, _, m in rec.iter_messages(["/mavlink/rx/HIL_ACTUATOR"])]
+    assert info and info[0]["board"] == "robot"
+    assert len(act) >= 190
+    assert sum(any(d != 0 for d in a["duty"]) for a in act) > len(act) // 2
+    late = [a for a in act if a["time_us"] >= STARTUP_US]
+    assert late and not any(a["status"] & SENSOR_FAULT for a in late)
+    assert len(list(rec.iter_messages(["/pins/in"]))) >= 190
