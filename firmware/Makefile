@@ -118,14 +118,19 @@ $(SIN_H): $(PARAMS) $(GEN_TOOL)
 	$(call say,GEN,$@)
 	$(Q)$(PYTHON) $(GEN_TOOL) sin-table --toml $(PARAMS) --out $@
 
-# build id: CRC-32 of every firmware source and header plus the flags of this build
+# build id: CRC-32 of the firmware sources and headers a build is made from plus its flags (each
+# board's id covers the core and its own board folders only: editing one board moves no other's id)
 FW_SOURCES := $(sort $(CORE_SRC) $(CORE_HDR) $(wildcard $(FW_DIR)/boards/*/*.cpp $(FW_DIR)/boards/*/*.h $(FW_DIR)/boards/*/*.S) $(PARAMS) $(DIALECT))
-$(AVR_DIR)/build_id.h: $(FW_SOURCES) $(GEN_TOOL) FORCE
+board_sources = $(wildcard $(foreach b,$(1),$(FW_DIR)/boards/$(b)/*.cpp $(FW_DIR)/boards/$(b)/*.h $(FW_DIR)/boards/$(b)/*.S))
+AVR_ID_SOURCES := $(sort $(CORE_SRC) $(CORE_HDR) $(call board_sources,avr) $(PARAMS) $(DIALECT))
+HOST_ID_SOURCES := $(sort $(CORE_SRC) $(CORE_HDR) $(call board_sources,host) $(PARAMS) $(DIALECT))
+ROBOT_ID_SOURCES := $(sort $(CORE_SRC) $(CORE_HDR) $(call board_sources,avr robot) $(PARAMS) $(DIALECT))
+$(AVR_DIR)/build_id.h: $(AVR_ID_SOURCES) $(GEN_TOOL) FORCE
 	@mkdir -p $(dir $@)
-	@$(PYTHON) $(GEN_TOOL) build-id --out $@ --flags "$(AVR_FLAGS)" $(FW_SOURCES)
-$(HOST_DIR)/build_id.h: $(FW_SOURCES) $(GEN_TOOL) FORCE
+	@$(PYTHON) $(GEN_TOOL) build-id --out $@ --flags "$(AVR_FLAGS)" $(AVR_ID_SOURCES)
+$(HOST_DIR)/build_id.h: $(HOST_ID_SOURCES) $(GEN_TOOL) FORCE
 	@mkdir -p $(dir $@)
-	@$(PYTHON) $(GEN_TOOL) build-id --out $@ --flags "$(HOST_FLAGS)" $(FW_SOURCES)
+	@$(PYTHON) $(GEN_TOOL) build-id --out $@ --flags "$(HOST_FLAGS)" $(HOST_ID_SOURCES)
 FORCE:
 
 # ---- AVR rules ----
@@ -166,12 +171,11 @@ ROBOT_HEX := $(ROBOT_DIR)/mecanum_hil_robot.hex
 ROBOT_SRC := $(CORE_SRC) $(FW_DIR)/boards/avr/board_avr.cpp $(FW_DIR)/boards/avr/main_avr.cpp \
              $(wildcard $(FW_DIR)/boards/robot/*.cpp)
 ROBOT_OBJ := $(patsubst $(FW_DIR)/%.cpp,$(ROBOT_DIR)/obj/%.o,$(ROBOT_SRC)) $(ROBOT_DIR)/obj/boards/avr/fast_float.o
-# the board's name in the flags that the build id covers: the same core gets its own id here
 ROBOT_FLAGS := $(AVR_FLAGS) -I$(FW_DIR)/boards/avr -I$(FW_DIR)/boards/robot
 robot: $(ROBOT_ELF) $(ROBOT_HEX)
-$(ROBOT_DIR)/build_id.h: $(FW_SOURCES) $(GEN_TOOL) FORCE
+$(ROBOT_DIR)/build_id.h: $(ROBOT_ID_SOURCES) $(GEN_TOOL) FORCE
 	@mkdir -p $(dir $@)
-	@$(PYTHON) $(GEN_TOOL) build-id --out $@ --flags "$(ROBOT_FLAGS) board=robot" $(FW_SOURCES)
+	@$(PYTHON) $(GEN_TOOL) build-id --out $@ --flags "$(ROBOT_FLAGS)" $(ROBOT_ID_SOURCES)
 $(ROBOT_DIR)/signing_key.h: FORCE
 	@mkdir -p $(dir $@)
 	@$(SIGNING_GEN)
