@@ -160,6 +160,11 @@ void encoder_init(void)
     }
 }
 
+/* A channel that moved STUCK_EDGES times while the other did not move at all (over any number of
+ * periods: a slow wheel makes few edges per period) is stuck: in quadrature the two alternate. */
+#define STUCK_EDGES 8
+static uint8_t alone[8]; /* edges of channel c since the last edge of its wheel's other channel */
+
 uint8_t encoder_read(int32_t out[4])
 {
     uint8_t edges[8];
@@ -172,7 +177,10 @@ uint8_t encoder_read(int32_t out[4])
     for (uint8_t w = 0; w < 4; ++w) {
         const uint8_t a = (uint8_t)(edges[w] - edges_seen[w]);
         const uint8_t b = (uint8_t)(edges[w + 4] - edges_seen[w + 4]);
-        if ((a >= 4 && b == 0) || (b >= 4 && a == 0)) fault = ROBOT_FAULT_ENC_STUCK;
+        if (a != 0 && b != 0) alone[w] = alone[w + 4] = 0;
+        else if (a != 0) alone[w] = (uint8_t)(alone[w] + a > 250 ? 250 : alone[w] + a), alone[w + 4] = 0;
+        else if (b != 0) alone[w + 4] = (uint8_t)(alone[w + 4] + b > 250 ? 250 : alone[w + 4] + b), alone[w] = 0;
+        if (alone[w] >= STUCK_EDGES || alone[w + 4] >= STUCK_EDGES) fault = ROBOT_FAULT_ENC_STUCK;
     }
     for (uint8_t c = 0; c < 8; ++c) edges_seen[c] = edges[c];
     return fault;

@@ -5,7 +5,7 @@
 
 /* robot_faults bits (the drivers OR them in; board_read_sensors reports and clears them) */
 enum : uint8_t {
-    ROBOT_FAULT_ENC_STUCK = 1,   /* one channel of an encoder moved, the other did not, in a period */
+    ROBOT_FAULT_ENC_STUCK = 1,   /* one channel of an encoder moved 8 times, the other not once */
     ROBOT_FAULT_RANGER_DEAD = 2, /* a ranger's echo line never rose after its trigger */
     ROBOT_FAULT_IMU_NAK = 4,     /* the IMU did not acknowledge (address or data NAK) */
     ROBOT_FAULT_IMU_TIMEOUT = 8, /* an I2C transfer did not complete (bus error, stuck bus) */
@@ -21,8 +21,8 @@ extern volatile uint16_t robot_enc_lost;    /* transitions where both channels h
 extern volatile uint8_t robot_enc_edges[8]; /* edges seen per channel (A0..A3, B0..B3), wraps */
 }
 void encoder_init(void);
-/** Counts now (atomic copy) and ROBOT_FAULT_ENC_STUCK when a wheel had >= 4 edges on one channel and
- *  none on the other since the last call. */
+/** Counts now (atomic copy) and ROBOT_FAULT_ENC_STUCK while a wheel's channel has made >= 8 edges
+ *  since the other channel's last one. */
 uint8_t encoder_read(int32_t out[4]);
 
 /* ranger.cpp */
