@@ -145,6 +145,8 @@ def run_bench(config: BenchConfig) -> BenchResult:
             fig(f"campaign_{key}" if not key.startswith("campaign") else key, label, ct[key], "sim s / wall s", how,
                 15000.0 if key == "campaign_2_workers" else None, HIGHER, "campaign")
 
+    _robot_figures(cfg, fig, notes)
+
     _step(cfg, "MCAP write throughput")
     mcap = best_of(cfg.repeat, lambda: measure.mcap_write(cfg.mcap_messages), "mcap_write_msgs_per_s")
     fig("mcap_write_msgs_per_s", "MCAP write", mcap["mcap_write_msgs_per_s"], "msg/s",
@@ -173,6 +175,33 @@ def run_bench(config: BenchConfig) -> BenchResult:
                 host=platform.node(), python=platform.python_version(), machine=platform.machine(),
                 date=time.strftime("%Y-%m-%dT%H:%M:%S%z"), bench_wall_s=time.perf_counter() - t_start)
     return BenchResult(figs, float_ops, meta, notes, hot)
+
+
+def _robot_figures(cfg: BenchConfig, fig, notes: list[str]) -> None:
+    """The robot board's encoder interrupts under the bridge's pins (hil.bench.robot_isr), when it is built."""
+    from hil.paths import ROBOT_ELF
+
+    if not ROBOT_ELF.exists():
+        notes.append(f"robot board figures not measured: {ROBOT_ELF} is missing (make build)")
+        return
+    from hil.bench.robot_isr import measure_robot_isr
+
+    _step(cfg, "robot board: encoder interrupts on the bridge's pins")
+    r = measure_robot_isr(ROBOT_ELF)
+    how = ("python -m hil.bench.robot_isr: the robot ELF on the bridge's pins, awake cycles with edges less "
+           "the same span without (simavr enters interrupts in 0 cycles, the chip in 5-10)")
+    fig("robot_enc_edge_a_cycles", "robot: awake cycles per encoder A edge (INT2-5)", r["robot_enc_edge_a_cycles"],
+        "cycles", how, None, LOWER, "robot")
+    fig("robot_enc_edge_b_cycles", "robot: awake cycles per encoder B edge (PCINT0)", r["robot_enc_edge_b_cycles"],
+        "cycles", how, None, LOWER, "robot")
+    fig("robot_enc_cpu_at_top", "robot: CPU share of the encoders at 100 rpm on four wheels",
+        r["robot_enc_cpu_at_top"], "fraction", f"{r['robot_top_edges_per_s']:.0f} edges/s x mean cycles per edge "
+        "/ 16 MHz", None, LOWER, "robot")
+    for n in (1, 4):
+        fig(f"robot_enc_lossless_rate_{n}", f"robot: highest edge rate per wheel without a lost count ({n} wheel"
+            f"{'s' if n > 1 else ''}, edges in phase)", r[f"robot_enc_lossless_rate_{n}"], "edges/s",
+            f"spacings down to the first loss (robot_enc_lost or a count off), first loss at "
+            f"{r[f'robot_enc_loss_rate_{n}'] or 0:.0f} edges/s", r["robot_top_edges_per_s"] / 4, HIGHER, "robot")
 
 
 def _load_avg() -> float | None:
