@@ -179,7 +179,7 @@ static void on_sensor_frame(App &app, const mavlink_message_t &msg)
     board_motor_out(torque, app.pipeline.duty);
 
     if (app.timing.overrun_pending) status |= HIL_STATUS_OVERRUN;
-    if (board_sensors & BOARD_SENSOR_FAULT) status |= HIL_STATUS_SENSOR_FAULT;
+    if (board_sensors & BOARD_DRIVER_FAULT) status |= HIL_STATUS_SENSOR_FAULT;
     app.timing.step_cycles = cycles;
     if (cycles > app.timing.step_cycles_max) app.timing.step_cycles_max = cycles;
     send_actuator(app, sf.time_us, torque, app.pipeline.duty, cycles, status);

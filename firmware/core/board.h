@@ -30,7 +30,7 @@ void board_motor_out(const float torque[4], const int16_t duty[4]);
 enum : uint8_t {
     BOARD_SENSORS_READ = 1,  /* *s and *battery_mv hold the board's own readings */
     BOARD_RANGES_NEW = 2,    /* range_mm holds a new set of the six rangers (65535 = no echo) */
-    BOARD_SENSOR_FAULT = 4,  /* a driver reports a fault (stuck encoder, silent ranger, IMU NAK) */
+    BOARD_DRIVER_FAULT = 4,  /* a driver reports a fault (stuck encoder, silent ranger, IMU NAK) */
 };
 /** Sensors read on the board's own pins (boards/robot): overwrite the HIL_SENSOR_FRAME's values
  *  in *s and *battery_mv and return BOARD_* bits; 0 where the sensors come over the link. */

@@ -14,7 +14,7 @@ A_PINS = [("D", 2), ("D", 3), ("E", 4), ("E", 5)]
 B_PINS = [("B", 0), ("B", 1), ("B", 2), ("B", 3)]
 PHASES = [(0, 0), (1, 0), (1, 1), (0, 1)]          # count mod 4 -> (A, B): forward, A leads B
 START = 200_000                                     # after the firmware's boot (board_init at ~80 k cycles)
-BOARD_SENSORS_READ, BOARD_SENSOR_FAULT = 1, 4
+BOARD_SENSORS_READ, BOARD_DRIVER_FAULT = 1, 4
 ROBOT_FAULT_ENC_STUCK = 1
 
 
@@ -112,7 +112,7 @@ def test_edges_faster_than_the_interrupts_are_noticed(rig_exe):
 
 def test_stuck_channel_is_a_sensor_fault(rig_exe):
     """Wheel 1's B channel stuck low: its A toggles (the count wobbles +-1) and the next read reports
-    ROBOT_FAULT_ENC_STUCK and BOARD_SENSOR_FAULT; a read after healthy motion does not."""
+    ROBOT_FAULT_ENC_STUCK and BOARD_DRIVER_FAULT; a read after healthy motion does not."""
     rig = PinRig(rig_exe)
     # healthy motion on wheel 0 first, then a read
     ev, counts = edges_for(0, [(START, 3000.0)], START + 800_000)
@@ -134,5 +134,5 @@ def test_stuck_channel_is_a_sensor_fault(rig_exe):
     ok, enc, bad, seen = res.peeks
     assert ok[0] == BOARD_SENSORS_READ
     assert struct.unpack("<4i", enc)[0] == counts[-1][1]
-    assert bad[0] & BOARD_SENSOR_FAULT and bad[0] & BOARD_SENSORS_READ
+    assert bad[0] & BOARD_DRIVER_FAULT and bad[0] & BOARD_SENSORS_READ
     assert seen[0] & ROBOT_FAULT_ENC_STUCK

@@ -11,7 +11,7 @@ import pytest
 
 from helpers.pin_rig import CMD_PWM, CMD_READ, PinRig, build_pin_rig
 
-BOARD_SENSORS_READ, BOARD_SENSOR_FAULT = 1, 4
+BOARD_SENSORS_READ, BOARD_DRIVER_FAULT = 1, 4
 ROBOT_FAULT_IMU_NAK = 4
 IMU_W, IMU_R = 0x28 << 1, (0x28 << 1) | 1
 # data-space addresses (ATmega2560): OCR2A, OCR2B, OCR0B, OCR3AL, TCCR2A, TCCR0A, TCCR3A, PORTC, ADCL
@@ -81,7 +81,7 @@ def test_imu_setup_and_reads_byte_for_byte(rig_exe):
         assert t[23] == ("P",)
     for k, regs in enumerate(samples):
         result, gyro, heading = res.peeks[3 * k:3 * k + 3]
-        assert result[0] & (BOARD_SENSORS_READ | BOARD_SENSOR_FAULT) == BOARD_SENSORS_READ
+        assert result[0] & (BOARD_SENSORS_READ | BOARD_DRIVER_FAULT) == BOARD_SENSORS_READ
         gz = struct.unpack("<h", regs[16:18])[0]
         assert struct.unpack("<h", gyro)[0] == gyro_to_core(gz)
         assert struct.unpack("<h", heading)[0] == heading_to_binary(struct.unpack("<H", regs[18:20])[0])
@@ -113,7 +113,7 @@ def test_imu_that_naks_is_a_fault_and_the_last_sample_stays(rig_exe):
     rig.peek("t_result", 1)
     res = rig.go()
     ok, nak, heading, seen, again = res.peeks
-    fault = BOARD_SENSORS_READ | BOARD_SENSOR_FAULT
+    fault = BOARD_SENSORS_READ | BOARD_DRIVER_FAULT
     assert ok[0] & fault == BOARD_SENSORS_READ
     assert nak[0] & fault == fault and seen[0] == ROBOT_FAULT_IMU_NAK
     assert struct.unpack("<h", heading)[0] == heading_to_binary(1440) == -16384
@@ -171,7 +171,7 @@ def test_imu_absent_at_boot_is_configured_when_it_answers(rig_exe):
     rig.command(CMD_READ, 2, 400_000)
     rig.peek("t_result", 1)
     res = rig.go()
-    fault = BOARD_SENSORS_READ | BOARD_SENSOR_FAULT
+    fault = BOARD_SENSORS_READ | BOARD_DRIVER_FAULT
     assert res.peeks[0][0] & fault == fault and res.peeks[1][0] & fault == BOARD_SENSORS_READ
     log = twi_log(res)
     acked = [t for t in log if t[0] == "W"]

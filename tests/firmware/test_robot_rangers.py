@@ -14,7 +14,7 @@ from helpers.pin_rig import CMD_READ, PinRig, build_pin_rig
 NO_ECHO, RANGE_MIN_MM, RANGE_MAX_MM = 65535, 20, 4000
 DELAY = 7_200                      # the module's delay from TRIG falling to ECHO rising (450 us)
 GROUPS = ({0, 2, 4}, {1, 3, 5})
-BOARD_RANGES_NEW, BOARD_SENSOR_FAULT = 2, 4
+BOARD_RANGES_NEW, BOARD_DRIVER_FAULT = 2, 4
 ROBOT_FAULT_RANGER_DEAD = 2
 
 
@@ -89,7 +89,7 @@ def test_ranges_in_mm_no_echo_and_dead_ranger(rig_exe):
     assert list(struct.unpack("<6H", ranges)) == [to_mm(16_000), NO_ECHO, to_mm(150_000), to_mm(371_000),
                                                   NO_ECHO, to_mm(3_000)]
     assert to_mm(16_000) == 172 and to_mm(371_000) == 3998
-    assert result[0] & BOARD_SENSOR_FAULT and seen[0] & ROBOT_FAULT_RANGER_DEAD
+    assert result[0] & BOARD_DRIVER_FAULT and seen[0] & ROBOT_FAULT_RANGER_DEAD
 
 
 def test_a_healthy_set_is_no_fault(rig_exe):
@@ -99,4 +99,4 @@ def test_a_healthy_set_is_no_fault(rig_exe):
     rig.command(CMD_READ, 1, 1_400_000)
     rig.peek("t_result", 1)
     res = rig.go()
-    assert res.peeks[0][0] & BOARD_RANGES_NEW and not res.peeks[0][0] & BOARD_SENSOR_FAULT
+    assert res.peeks[0][0] & BOARD_RANGES_NEW and not res.peeks[0][0] & BOARD_DRIVER_FAULT

@@ -49,7 +49,7 @@ uint8_t board_read_sensors(SensorSample *s, uint16_t *battery_mv, uint16_t range
         robot_faults = 0;
     }
     robot_faults_seen |= faults;
-    if (faults) out |= BOARD_SENSOR_FAULT;
+    if (faults) out |= BOARD_DRIVER_FAULT;
     return out;
 }
 
