@@ -144,7 +144,7 @@ def test_pwm_duty_and_direction_exact(rig_exe):
         assert p[4] & 0x03 == 0x03 and p[5] & 0x03 == 0x03 and p[6] & 0x03 == 0x01   # Fast PWM 8-bit
 
 
-@pytest.mark.parametrize("mv", (4200, 4000, 3333))
+@pytest.mark.parametrize("mv", (4200, 4075, 3000))        # 16.8 V full, 16.3 V, the 12 V cutoff, after the /4
 def test_battery_through_the_divider(rig_exe, mv):
     rig = PinRig(rig_exe)
     rig.adc(0, mv)
@@ -155,8 +155,8 @@ def test_battery_through_the_divider(rig_exe, mv):
     batt = struct.unpack("<H", res.peeks[0])[0]
     adc = struct.unpack("<H", res.peeks[1])[0]
     assert adc == mv * 1023 // 5000                     # simavr 1.6 scales by 1023 (the chip: 1024): PINMAP.md
-    assert batt == adc * 15000 // 1024                  # the firmware's: 5 V reference, divider 3
-    assert abs(batt - 3 * mv) <= 30                     # one LSB (14.6 mV) plus simavr's 1023/1024
+    assert batt == adc * 20000 // 1024                  # the firmware's: 5 V reference, divider 4
+    assert abs(batt - 4 * mv) <= 40                     # one LSB (19.5 mV) plus simavr's 1023/1024
 
 
 def test_imu_absent_at_boot_is_configured_when_it_answers(rig_exe):

@@ -11,7 +11,9 @@ import pytest
 
 from helpers.pin_rig import CMD_READ, PinRig, build_pin_rig
 
-NO_ECHO, RANGE_MIN_MM, RANGE_MAX_MM = 65535, 20, 4000
+from plant.params import HilConstants
+
+C = HilConstants.from_toml()                # params.toml [constants]: no echo, 2 cm .. 4 m
 DELAY = 7_200                      # the module's delay from TRIG falling to ECHO rising (450 us)
 GROUPS = ({0, 2, 4}, {1, 3, 5})
 BOARD_RANGES_NEW, BOARD_DRIVER_FAULT = 2, 4
@@ -26,9 +28,9 @@ def rig_exe(tmp_path_factory):
 def to_mm(cycles: int) -> int:
     """The firmware's rule: mm = cycles / 16 us * 10 / 58, rounded; 0 or beyond 4 m: no echo."""
     if cycles == 0:
-        return NO_ECHO
+        return C.RANGE_NO_ECHO
     mm = (cycles * 5 + 232) // 464
-    return NO_ECHO if mm > RANGE_MAX_MM else max(mm, RANGE_MIN_MM)
+    return C.RANGE_NO_ECHO if mm > C.RANGE_MAX_MM else max(mm, C.RANGE_MIN_MM)
 
 
 def _widths(rng):
@@ -86,8 +88,8 @@ def test_ranges_in_mm_no_echo_and_dead_ranger(rig_exe):
     res = rig.go()
     result, ranges, seen = res.peeks
     assert result[0] & BOARD_RANGES_NEW
-    assert list(struct.unpack("<6H", ranges)) == [to_mm(16_000), NO_ECHO, to_mm(150_000), to_mm(371_000),
-                                                  NO_ECHO, to_mm(3_000)]
+    assert list(struct.unpack("<6H", ranges)) == [to_mm(16_000), C.RANGE_NO_ECHO, to_mm(150_000),
+                                                  to_mm(371_000), C.RANGE_NO_ECHO, to_mm(3_000)]
     assert to_mm(16_000) == 172 and to_mm(371_000) == 3998
     assert result[0] & BOARD_DRIVER_FAULT and seen[0] & ROBOT_FAULT_RANGER_DEAD
 

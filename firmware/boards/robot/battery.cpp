@@ -1,4 +1,4 @@
-/* Battery voltage on ADC0 through a divider of 3, AVcc (5.000 V) reference; one conversion per
+/* Battery voltage on ADC0 through a divider of 4 (pins.h), AVcc (5.000 V) reference; one conversion per
  * control step, started with the IMU read and waited for with it (13 ADC clocks at clk/128 = 104 us). */
 #include <avr/interrupt.h>
 #include <avr/io.h>
@@ -40,6 +40,6 @@ uint16_t battery_finish(void)
         sleep_disable();
     }
     sei();
-    /* mV = adc * 5000 * 3 / 1024 */
+    /* mV = adc * 5000 * 4 / 1024 */
     return (uint16_t)(((uint32_t)adc_value * (BATTERY_VREF_MV * BATTERY_DIVIDER)) >> 10);
 }

@@ -55,7 +55,7 @@
 /* IMU (BNO055 class) on TWI: SCL PD0, SDA PD1 */
 #define IMU_TWI_ADDR 0x28
 
-/* battery: ADC0 (PF0) through a divider of 3 (12.6 V -> 4.2 V), AVcc = 5.000 V reference */
+/* battery: ADC0 (PF0) through a divider of 4 (the 4S pack's 16.8 V -> 4.2 V), AVcc = 5.000 V reference */
 #define BATTERY_ADC_CHANNEL 0
-#define BATTERY_DIVIDER 3
+#define BATTERY_DIVIDER 4
 #define BATTERY_VREF_MV 5000
