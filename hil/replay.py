@@ -235,9 +235,10 @@ def replay(cfg: ReplayConfig, recording=None) -> ReplayResult:
     if rec.truncated:
         result.notes.append(f"source is truncated ({rec.damage}); replaying its {len(records)} complete tx records")
     if cfg.target == "sim":
-        from .paths import FIRMWARE_ELF
+        from .paths import FIRMWARE_ELF, ROBOT_ELF
 
-        firmware = str(Path(cfg.elf or FIRMWARE_ELF))
+        pins = rec.metadata.get("hil.session", {}).get("io") == "pins"      # the robot board's build by default
+        firmware = str(Path(cfg.elf or (ROBOT_ELF if pins else FIRMWARE_ELF)))
     elif cfg.target == "host":
         from .paths import HOST_BINARY
 

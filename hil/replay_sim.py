@@ -57,7 +57,11 @@ def replay_sim(rec, records: list[TxRecord], all_records: list[TxRecord], cfg: R
     from .link import SimavrLink
     from .link.simavr import McuStopped
 
+    from .record.pins import read_pin_records
+    from .replay_pins import PinReplay
+
     link = SimavrLink(elf, baud=_session_baud(rec, cfg))
+    pins = PinReplay(link, read_pin_records(rec), out.rec)    # a pins-mode recording: its pin traffic too
     tx_decoder = FrameDecoder()
     watch = _CrashWatch(elf)
 
@@ -71,13 +75,18 @@ def replay_sim(rec, records: list[TxRecord], all_records: list[TxRecord], cfg: R
     try:
         try:
             for r in records:
-                take(advance_exactly(link, link.ns_to_cycles(r.link_ns)))
+                cycle = link.ns_to_cycles(r.link_ns)
+                while pins.next_cycle() is not None and pins.next_cycle() <= cycle:   # pins first, as the rig sent them
+                    take(advance_exactly(link, pins.next_cycle()))
+                    pins.feed_due(link.cycle)
+                take(advance_exactly(link, cycle))
                 link_ns = link.now_ns()
                 link.write(r.data)
                 out.tx(r.data, time.monotonic_ns(), link_ns, _count_tx(r.data, tx_decoder, result))
             end = (max(records[-1].link_ns, last_rx_ns(rec) or 0) if len(records) == len(all_records)
                    else records[-1].link_ns + 5_000_000) + cfg.tail_ns
             take(link.advance_to(end))
+            pins.collect()
             if link.stopped:                 # stopped in the tail: one more run says what simavr saw
                 link.advance_cycles(1)
         except McuStopped as exc:

@@ -55,3 +55,9 @@ def params():
     from plant.reference import ControllerParams
 
     return ControllerParams.from_toml()
+
+
+@pytest.fixture(scope="session")
+def robot_elf() -> Path:
+    """The robot board's build (boards/robot: the drivers on pins), for --io pins."""
+    return require(BUILD / "robot" / "mecanum_hil_robot.elf")

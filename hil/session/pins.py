@@ -25,15 +25,10 @@ from ..errors import ConfigError
 from ..link import pins as P
 from ..paths import REPO_ROOT
 from ..record.channels import ChannelSpec
+from ..record.pins import PINS_IN, PINS_OUT, RECORD
 from plant import pin_signals as S
 
 PINMAP = REPO_ROOT / "firmware" / "boards" / "robot" / "pinmap.toml"
-PINS_LAYOUT = "little-endian: u64 bridge cycle, then the bytes (in: the G/E/S requests as sent; out: O's n x (u64 cycle, u8 kind, u8 id, u16 value))"
-PINS_IN = ChannelSpec("/pins/in", "hil.pins.v1", "", None, "pin requests rig -> bridge (tools/simavr_bridge pins.c)",
-                      {"layout": PINS_LAYOUT})
-PINS_OUT = ChannelSpec("/pins/out", "hil.pins.v1", "", None, "pin events bridge -> rig, each with its cycle",
-                       {"layout": PINS_LAYOUT})
-RECORD = struct.Struct("<Q")
 
 # ATmega2560 compare outputs: pin -> (OCRnx low byte, TCCRnA, its COMnx1 bit)
 COMPARE_OUTPUTS = {
@@ -83,7 +78,7 @@ class PinRig:
     """The bridge's pins for the robot board: declaration, per-period inputs, decoded outputs."""
 
     def __init__(self, client, pinmap: PinMap, freq: int, ranger_us_per_cm: float, ranger_timeout_s: float,
-                 recorder=None, cycles_to_ns=None):
+                 recorder=None, cycles_to_ns=None, cycle: int = 0):
         self.client, self.map, self.freq = client, pinmap, int(freq)
         self.recorder = recorder
         self.cycles_to_ns = cycles_to_ns or (lambda c: c * 1_000_000_000 // self.freq)
@@ -103,7 +98,7 @@ class PinRig:
         cfg.ranger_timing(round(ECHO_DELAY_S * freq), round(ranger_timeout_s * freq), round(TRIG_MIN_S * freq),
                           round(ranger_us_per_cm * 1000))
         cfg.twi_slave(pinmap.imu_address)
-        self._record(PINS_IN, b"G" + struct.pack("<H", len(cfg.records)) + bytes(cfg.records), 0)
+        self._record(PINS_IN, b"G" + struct.pack("<H", len(cfg.records)) + bytes(cfg.records), cycle)
         P.configure(client, cfg)
         self.counts = [0, 0, 0, 0]
         self.levels = [0] * 8          # IN1/IN2 of each wheel, as watched
@@ -248,5 +243,6 @@ def open_pin_world(world, link, recorder=None, pinmap: Path = PINMAP) -> PinWorl
     if prof is None:
         raise ConfigError("--io pins needs the robot profile (motors with PWM duties)", "add --profile robot")
     rig = PinRig(link._client, PinMap.load(pinmap), link.freq, prof.ranger.us_per_cm, prof.ranger.timeout_s,
-                 recorder=recorder, cycles_to_ns=link.cycles_to_ns)
+                 recorder=recorder, cycles_to_ns=link.cycles_to_ns, cycle=link.cycle)
     return PinWorld(world, rig, link)
+

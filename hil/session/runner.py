@@ -166,11 +166,11 @@ class Session:
                 came = self.live.wait_for_viewer()
                 self._log(2 if came else 3, f"live view: {'a viewer subscribed' if came else 'no viewer'} "
                                             f"on {self.live.url}; starting")
-            prepare(self.port, self.table, world.initial_pose(), self._writer())
-            if cfg.io == "pins":                 # the robot's parts on the firmware's pins (hil.session.pins)
+            if cfg.io == "pins":                 # the robot's parts on the firmware's pins from power-on (hil.session.pins)
                 from .pins import open_pin_world
 
                 world = open_pin_world(world, self.raw_link, self._writer())
+            prepare(self.port, self.table, world.initial_pose(), self._writer())
             self.loop.run(world, wall0)
             telem_div = int({**self.table.defaults(), **cfg.params}.get("TELEM_DIV", 10))
             result = build_result(cfg, world=world, port=self.port, steps=self.steps, agreement=self.agreement,

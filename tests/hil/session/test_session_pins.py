@@ -1,0 +1,95 @@
+"""`hil run --io pins`: the robot board's build in the loop under simavr, its sensors and motors on pins.
+
+An in-the-loop session (verdict, duties read back from the PWM/direction pins equal to the firmware's
+own HIL_ACTUATOR, every IMU read served, rangers fired), `hil replay` bit-exact on the pin traffic, the
+same scenario in both modes within a stated tolerance, and the configurations that cannot work refused.
+"""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+from hil.errors import ConfigError
+from hil.params import ParamTable
+from hil.record import open_recording
+from hil.record.pins import read_pin_events, read_pin_records
+from hil.replay import ReplayConfig, replay
+from hil.session import Session, SessionConfig
+from plant import pin_signals as S
+
+PIN_EVENT = 12
+
+
+@pytest.fixture(scope="module")
+def frozen_robot_elf(tmp_path_factory, robot_elf):
+    dst = tmp_path_factory.mktemp("fw") / "robot.elf"
+    shutil.copy(robot_elf, dst)
+    return dst
+
+
+@pytest.fixture(scope="module")
+def pins_recording(tmp_path_factory, frozen_robot_elf):
+    path = tmp_path_factory.mktemp("rec") / "pins.mcap"
+    result = Session(SessionConfig(target="sim", scenario="field", controller="ah2", duration_s=2.0, record=path,
+                                   elf=frozen_robot_elf, profile="robot", io="pins")).run()
+    return path, result
+
+
+def test_pins_session_in_the_loop(pins_recording):
+    _, result = pins_recording
+    m = result.metrics
+    assert result.ok, result.failure
+    assert result.identity["board"] == "robot"
+    assert m["io"] == "pins" and m["duty_mismatch_periods"] == 0
+    assert result.timing["replies"] == 200
+    assert m["imu_reads"] >= 200                # one BNO055 read per step (and none skipped)
+    assert m["trig_pulses"] >= 2 * 6 * 2        # both groups of three fire every ~32 ms
+    assert m["pin_edges_in"] > 1000
+
+
+def test_pins_recording_replays_bit_exact(pins_recording, frozen_robot_elf, tmp_path):
+    src, _ = pins_recording
+    out = tmp_path / "replay.mcap"
+    replay(ReplayConfig(source=src, target="sim", elf=frozen_robot_elf, out=out))
+    a, b = open_recording(src), open_recording(out)
+    assert [c for c, _ in read_pin_records(b)] == [c for c, _ in read_pin_records(a)]
+    ev0, ev1 = read_pin_events(a), read_pin_events(b)
+    # the replay stops after the last byte the firmware sent: the session's input edges applied after
+    # that are the only events it does not reach
+    assert len(ev1) > 0.98 * len(ev0) and ev1 == ev0[:len(ev1)]
+    tail = [ev0[i:i + PIN_EVENT] for i in range(len(ev1), len(ev0), PIN_EVENT)]
+    assert all(t[8] == 1 for t in tail)                           # EV_IN only
+    act = [m for _, _, _, m in a.iter_messages(["/mavlink/rx/HIL_ACTUATOR"])]
+    assert act == [m for _, _, _, m in b.iter_messages(["/mavlink/rx/HIL_ACTUATOR"])] and len(act) == 200
+
+
+def test_same_scenario_in_both_modes_within_tolerance(frozen_robot_elf, avr_elf, monkeypatch):
+    """field, robot profile, 4 s: RMS and max position error of the two modes within 0.03 m.
+
+    The robot board's battery reading saturates at 14.99 V (divider 3 on ADC0, pinmap.toml) while the
+    4S battery sits at 16.3 V; serial mode is given that same reading so the comparison is of the pin
+    path itself (the true voltage moves serial mode's RMS error from 0.11 to 0.35 m over 10 s)."""
+    import plant.robot_world as rw
+
+    true_mv = rw.RobotSide.battery_mv
+    monkeypatch.setattr(rw.RobotSide, "battery_mv", lambda self: S.board_battery_mv(
+        S.adc_code(S.battery_pin_mv(true_mv(self), 3.0)), 3))
+    runs = {io: Session(SessionConfig(target="sim", scenario="field", controller="ah2", duration_s=4.0,
+                                      elf=frozen_robot_elf if io == "pins" else avr_elf, profile="robot",
+                                      io=io)).run() for io in ("serial", "pins")}
+    assert all(r.ok for r in runs.values())
+    for key in ("rms_position_error_m", "max_position_error_m"):
+        assert abs(runs["pins"].metrics[key] - runs["serial"].metrics[key]) <= 0.03, (key, runs)
+
+
+@pytest.mark.parametrize("kw, text", [
+    (dict(target="host", profile="robot"), "--target sim"),
+    (dict(target="sim", profile="paper"), "--profile robot"),
+    (dict(target="sim", profile="robot", io="wires"), "unknown --io"),
+])
+def test_impossible_pin_sessions_are_refused(kw, text):
+    cfg = SessionConfig(scenario="field", duration_s=1.0, **{"io": "pins", **kw})
+    with pytest.raises(ConfigError, match=text):
+        cfg.validate(ParamTable.load())
