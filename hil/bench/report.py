@@ -8,7 +8,8 @@ from hil.bench.figures import HIGHER, Comparison, Figure
 from hil.summary import _fmt
 
 SECTIONS = (("speed", "Speed"), ("cycles", "Firmware cycles (ATmega2560, 16 MHz)"), ("memory", "Memory"),
-            ("link", "Link and headroom"), ("recording", "Recording"), ("campaign", "Campaign throughput"))
+            ("link", "Link and headroom"), ("recording", "Recording"), ("campaign", "Campaign throughput"),
+            ("pins", "Pin-level emulation (--io pins beside --io serial)"))
 
 
 def _target_text(f: Figure) -> str:

@@ -37,6 +37,7 @@ class BenchConfig:
     repeat: int = 1                       # wall-timed parts run this often; the best run is kept
     hot: int = 0                          # > 0: also profile awake cycles by address, this many top rows
     campaign: bool = False                # also the campaign throughput (batched reference, 1 and 2 workers)
+    pins: bool = False                    # also pin-level emulation's cost (--io pins beside --io serial)
     progress: Callable[[str], None] | None = None
 
     def resolved(self) -> "BenchConfig":
@@ -46,7 +47,8 @@ class BenchConfig:
             reference_s=self.reference_s if self.reference_s is not None else (5.0 if q else None),
             profile_periods=self.profile_periods if self.profile_periods is not None else (50 if q else None),
             mcap_messages=self.mcap_messages or (2000 if q else 50000), elf=Path(self.elf), baud=self.baud,
-            repeat=max(1, self.repeat), hot=max(0, self.hot), campaign=self.campaign, progress=self.progress)
+            repeat=max(1, self.repeat), hot=max(0, self.hot), campaign=self.campaign, pins=self.pins,
+            progress=self.progress)
 
 
 @dataclass
@@ -144,6 +146,23 @@ def run_bench(config: BenchConfig) -> BenchResult:
                            ("campaign_2_workers", "hil campaign, 2 pinned workers")):
             fig(f"campaign_{key}" if not key.startswith("campaign") else key, label, ct[key], "sim s / wall s", how,
                 15000.0 if key == "campaign_2_workers" else None, HIGHER, "campaign")
+
+    if cfg.pins:
+        from . import pins_cost
+
+        _step(cfg, "pin-level emulation beside serial (robot profile, field)")
+        pc = pins_cost.measure(duration_s=2.0 if cfg.quick else 10.0, rounds=1 if cfg.quick else 3)
+        how = (f"python -m hil.bench.pins_cost: field AH2, robot profile, {pc['duration_s']:g} s sessions, "
+               f"{pc['rounds']} rounds serial/pins alternated, medians, load {pc['load_avg_1min']:.1f}")
+        for key, label, unit in (
+                ("pins_wall_per_sim_s", "pins mode: wall time", "s / sim s"),
+                ("pins_bridge_cpu_per_sim_s", "pins mode: bridge CPU (simavr + pins)", "s / sim s"),
+                ("serial_bridge_cpu_per_sim_s", "serial mode: bridge CPU", "s / sim s"),
+                ("pins_over_serial_bridge_cpu", "bridge CPU, pins / serial", "x"),
+                ("pins_edges_per_sim_s", "pins mode: encoder edges driven", "edges / sim s"),
+                ("pins_awake_fraction", "pins mode: AVR awake fraction", "fraction"),
+                ("pins_step_cycles_max", "pins mode: longest step (robot board)", "cycles")):
+            fig(key, label, pc.get(key), unit, how, None, INFO, "pins")
 
     _step(cfg, "MCAP write throughput")
     mcap = best_of(cfg.repeat, lambda: measure.mcap_write(cfg.mcap_messages), "mcap_write_msgs_per_s")

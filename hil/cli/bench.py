@@ -23,6 +23,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--repeat", type=int, default=1, metavar="N",
                    help="run each wall-timed part N times and keep the best (default 1; 3 on a busy machine)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--pins", action="store_true",
+                   help="also measure pin-level emulation (--io pins beside --io serial, field AH2 on the robot "
+                        "profile, alternated): wall and bridge CPU per simulated second, edges, awake fraction")
     p.add_argument("--campaign", action="store_true",
                    help="also measure campaign throughput: the batched reference at N = 1, 100, 1000 and a campaign "
                         "on 1 and 2 workers (sim s per wall s; about a minute)")
@@ -43,7 +46,7 @@ def run(args) -> int:
     baseline = load_baseline(args.baseline) if args.baseline else None
     progress = None if args.quiet else (lambda text: print(f"hil bench: {text} ...", file=sys.stderr, flush=True))
     result = run_bench(BenchConfig(quick=args.quick, session_s=args.session_seconds, elf=args.firmware,
-                                   baud=args.baud, repeat=args.repeat, hot=args.hot, campaign=args.campaign,
+                                   baud=args.baud, repeat=args.repeat, hot=args.hot, campaign=args.campaign, pins=args.pins,
                                    progress=progress))
     comparisons = compare(result.figures, baseline) if baseline is not None else None
     if args.json:

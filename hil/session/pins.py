@@ -193,8 +193,10 @@ class PinWorld:
     def metrics(self) -> dict:
         """The plant's figures plus the pin traffic's."""
         r = self.rig
+        link = self.link
+        awake = 1.0 - link.sleep_cycles / link.cycle if link.cycle else None
         return {**self.world.metrics(), "io": "pins", "pin_edges_in": r.events_in, "trig_pulses": r.trig_pulses,
-                "imu_reads": r.twi_reads, "duty_mismatch_periods": self.duty_mismatch}
+                "imu_reads": r.twi_reads, "duty_mismatch_periods": self.duty_mismatch, "awake_fraction": awake}
 
     def ranges_due(self):
         """No HIL_RANGES in pins mode: the firmware fires its rangers and times their echoes itself."""

@@ -66,7 +66,8 @@ def test_pins_recording_replays_bit_exact(pins_recording, frozen_robot_elf, tmp_
 
 
 def test_same_scenario_in_both_modes_within_tolerance(frozen_robot_elf, avr_elf, monkeypatch):
-    """field, robot profile, 4 s: RMS and max position error of the two modes within 0.03 m.
+    """field, robot profile, 4 s: RMS and max position error of the two modes within 0.015 m (measured:
+    RMS 0.041 serial, 0.045 pins; max 0.080, 0.086).
 
     The robot board's battery reading saturates at 14.99 V (divider 3 on ADC0, pinmap.toml) while the
     4S battery sits at 16.3 V; serial mode is given that same reading so the comparison is of the pin
@@ -81,7 +82,7 @@ def test_same_scenario_in_both_modes_within_tolerance(frozen_robot_elf, avr_elf,
                                       io=io)).run() for io in ("serial", "pins")}
     assert all(r.ok for r in runs.values())
     for key in ("rms_position_error_m", "max_position_error_m"):
-        assert abs(runs["pins"].metrics[key] - runs["serial"].metrics[key]) <= 0.03, (key, runs)
+        assert abs(runs["pins"].metrics[key] - runs["serial"].metrics[key]) <= 0.015, (key, runs)
 
 
 @pytest.mark.parametrize("kw, text", [
