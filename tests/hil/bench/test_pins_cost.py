@@ -6,11 +6,11 @@ from hil.bench import pins_cost
 
 
 def test_pins_cost_figures(avr_elf, robot_elf):
-    res = pins_cost.measure(duration_s=1.0, rounds=1, serial_elf=avr_elf, pins_elf=robot_elf)
-    assert res["rounds"] == 1 and res["pins_sim_s"] == res["serial_sim_s"] == 1.0
+    res = pins_cost.measure(duration_s=2.0, rounds=1, serial_elf=avr_elf, pins_elf=robot_elf)
+    assert res["rounds"] == 1 and res["pins_sim_s"] == res["serial_sim_s"] == 2.0
     for io in ("serial", "pins"):
         assert res[f"{io}_wall_per_sim_s"] > 0 and res[f"{io}_bridge_cpu_per_sim_s"] > 0
-    # four wheels' x4 edges at the field's speeds, the rangers' groups every ~32 ms, a sleeping CPU
+    # four wheels' x4 edges once the robot moves (it barely does in the first second), the rangers' groups every ~32 ms, a sleeping CPU
     assert res["pins_edges_per_sim_s"] > 1000
     assert res["pins_trig_per_sim_s"] > 20
     assert 0.0 < res["pins_awake_fraction"] < 1.0
