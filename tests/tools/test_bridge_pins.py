@@ -45,6 +45,10 @@ class Rig:
         cfg.watched_output("C0")
         self.ranger = cfg.ranger("A0", self.icp)
         self.ocr = cfg.watched_register(OCR2A)
+        # more watched registers than simavr 1.6's write muxer has slots (it aborts at the fifth or so):
+        # TCCR2A, OCR2B, OCR0B, TCCR0A, OCR3AL, TCCR3A, TCCR1B (Timer1 counts on: its handler still runs)
+        for addr in (0xB0, 0xB4, 0x48, 0x44, 0x98, 0x90, 0x81):
+            cfg.watched_register(addr)
         cfg.ranger_timing(ECHO_DELAY, TIMEOUT, 160, NS_PER_CM)
         cfg.twi_slave(0x28)
         P.configure(self.br, cfg)
@@ -266,7 +270,8 @@ def test_ocr_writes_are_reported_with_their_cycle():
     rig = Rig()
     got = []
     for v in (0, 17, 128, 255, 64):
-        stamp = struct.unpack("<H", rig.command(b"P" + bytes((v,)), 2))[0]
+        stamp, back = struct.unpack("<HB", rig.command(b"P" + bytes((v,)), 3))
+        assert back == v                                  # the timer's write handler, chained, stored it
         e = [e for e in rig.events if e.kind == P.EV_REG][-1]
         got.append((e.id, e.value, (stamp - (e.cycle - rig.sync)) % 65536))
         rig.run(rig.cycle + rng_gap(v))
@@ -333,7 +338,7 @@ def session_traffic():
     out.append(rig.command(b"T\xc8\x00", 2))
     rig.run(rig.cycle + 80_000)
     out.append(rig.command(b"I\x08\x12", 19))
-    out.append(rig.command(b"P\x42", 2))
+    out.append(rig.command(b"P\x42", 3))
     out.append(bytes(str(rig.stamps()), "ascii"))
     rig.close()
     return out, [(ev.cycle, ev.kind, ev.id, ev.value) for ev in rig.events]

@@ -12,7 +12,8 @@
  *   'T' u16 n    TRIG pulse on PA0 at least n cycles long (busy-waits on TCNT1); sends u16 TCNT1 at its
  *                falling edge
  *   'W'          200 writes to PORTB and DDRB (bit 7), then sends PINB (the pull-up on PB0 is on)
- *   'P' v        sends u16 TCNT1, then writes OCR2A = v at once (Timer2 Fast PWM, prescaler 64)
+ *   'P' v        writes OCR2A = v right after reading TCNT1 (Timer2 Fast PWM, prescaler 64); sends that u16
+ *                TCNT1, then OCR2A read back (the timer's own write handler still stored it)
  *   'I' r n      TWI: reads n bytes from register r of the slave at 0x28 (interrupt-driven, repeated
  *                start); sends u8 status (0 ok, else the TWSR that failed), then n bytes
  *   'w' r v      TWI: writes v to register r; sends u8 status
@@ -219,6 +220,7 @@ int main(void) {
         uint16_t t = TCNT1;
         OCR2A = v;
         tx16(t);
+        tx(OCR2A);
         break;
       }
       case 'I': {
