@@ -53,6 +53,9 @@ def add_session_arguments(p: argparse.ArgumentParser) -> None:
                    help="serial: the plant's sensors reach the firmware as MAVLink frames (and a real board's "
                         "way); pins: under simavr the robot board's drivers read them on their pins "
                         "(needs --target sim --profile robot; default firmware build/robot/mecanum_hil_robot.elf)")
+    p.add_argument("--pin-fault", action="append", default=[], metavar="KIND[:N][@T]",
+                   help="--io pins: a part failing at the pins from T s on: encoder_stuck:W (wheel W's B channel "
+                        "holds), ranger_silent:J (ranger J never echoes), imu_nak (repeatable)")
     p.add_argument("--firmware", type=Path, default=None, help="AVR ELF for --target sim (default build/avr/mecanum_hil.elf)")
     p.add_argument("--host-binary", type=Path, default=None, help="host build for --target host")
     mode = p.add_mutually_exclusive_group()
@@ -109,7 +112,7 @@ def config_from_args(args) -> SessionConfig:
         reset_on_open=not args.no_reset, faults=list(args.fault), signing_key=args.signing_key,
         float64_twin=not args.no_float64_twin, verdict=verdict_from_args(args),
         overwrite=getattr(args, "overwrite", False), profile=args.profile, robot_toml=args.robot_toml,
-        io=getattr(args, "io", "serial"))
+        io=getattr(args, "io", "serial"), pin_faults=list(getattr(args, "pin_fault", [])))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

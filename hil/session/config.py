@@ -55,6 +55,7 @@ class SessionConfig:
     profile: str = "paper"               # plant profile: paper (the ideal robot) or robot (Table 6's parts)
     robot_toml: Path | None = None       # the robot profile's parameter file (default plant/robot.toml)
     io: str = "serial"                   # serial: sensors over the link; pins: on the robot board's pins (sim only)
+    pin_faults: list[str] = field(default_factory=list)   # --io pins: parts failing at the pins (hil.session.pins)
 
     def validate(self, table: ParamTable) -> None:
         """Reject unknown names, out-of-range numbers and unusable files with a message that says what to do."""
@@ -99,6 +100,12 @@ class SessionConfig:
                                   "use --target sim, or --io serial to run a real board")
             if self.profile != "robot":
                 raise ConfigError("--io pins needs --profile robot (motors driven by PWM duties)", "add --profile robot")
+            from .pins import PinFault
+
+            for spec in self.pin_faults:
+                PinFault.parse(spec)
+        elif self.pin_faults:
+            raise ConfigError("--pin-fault needs --io pins", "add --io pins --target sim --profile robot")
         self.verdict.validate()
 
     @property

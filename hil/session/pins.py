@@ -41,6 +41,36 @@ TRIG_MIN_S = 10e-6          # HC-SR04: TRIG high at least 10 us
 ECHO_DELAY_S = 460e-6       # the module's 8-cycle 40 kHz burst and set-up before ECHO rises (CLASS, ~0.45 ms)
 
 
+PIN_FAULT_KINDS = {"encoder_stuck": 4, "ranger_silent": 6, "imu_nak": 1}   # kind -> how many parts it may name
+
+
+@dataclass(frozen=True)
+class PinFault:
+    """A part failing at the pins from time t_s on: encoder_stuck:W (wheel W's B channel holds its level),
+    ranger_silent:J (ranger J never echoes), imu_nak (the IMU stops acknowledging its address)."""
+
+    kind: str
+    index: int
+    t_s: float
+
+    @classmethod
+    def parse(cls, spec: str) -> "PinFault":
+        """'KIND[:INDEX][@T]', e.g. 'encoder_stuck:2@1.5', 'imu_nak@3'."""
+        head, _, at = spec.partition("@")
+        kind, _, idx = head.partition(":")
+        try:
+            index = int(idx) if idx else 0
+            t_s = float(at) if at else 0.0
+        except ValueError:
+            index, t_s = -1, 0.0
+        n = PIN_FAULT_KINDS.get(kind)
+        if n is None or not 0 <= index < n or not math.isfinite(t_s) or t_s < 0:
+            raise ConfigError(f"bad --pin-fault '{spec}'",
+                              "give encoder_stuck:W (W 0-3), ranger_silent:J (J 0-5) or imu_nak, optionally @T "
+                              "(seconds of simulated time), e.g. encoder_stuck:1@2.0")
+        return cls(kind, index, t_s)
+
+
 @dataclass(frozen=True)
 class PinMap:
     """firmware/boards/robot/pinmap.toml: the board's pins (wheel order FL, FR, RL, RR)."""
@@ -110,12 +140,16 @@ class PinRig:
 
     # -- inputs ------------------------------------------------------------
     def send_period(self, cycle: int, c0: int, cycles: int, counts: list[int], psi0, psi1, k: float,
-                    imu_regs: bytes, ranges_um: list[int | None], battery_pin_mv: int) -> None:
+                    imu_regs: bytes, ranges_um: list[int | None], battery_pin_mv: int,
+                    stuck: frozenset = frozenset(), imu_nak: bool = False) -> None:
         """Queue the period's inputs at bridge cycle ``cycle``: edges in [c0, c0 + cycles), the IMU
-        registers latched at c0, the ranges the rangers will echo, the battery's pin voltage."""
+        registers latched at c0, the ranges the rangers will echo (None: the no-echo pulse; RANGE_SILENT:
+        none at all), the battery's pin voltage. ``stuck``: wheels whose B channel holds its level."""
         edges = []
         for w in range(4):
             for c, ch, level in S.period_edges(self.counts[w], counts[w], psi0[w], psi1[w], k, c0, cycles):
+                if ch == 1 and w in stuck:
+                    continue
                 edges.append((c, self.enc[w][ch], level))
         self.counts = list(counts)
         self.events_in += len(edges)
@@ -124,6 +158,7 @@ class PinRig:
             st.range_um(j, P.RANGE_TIMEOUT if r is None else r)
         st.imu_sample(c0, S.IMU_DATA_REG, imu_regs)
         st.adc_mv(self.map.adc_channel, battery_pin_mv)
+        st.imu_nak(imu_nak)
         data = P.encode_edges(edges) + st.encode()
         self._record(PINS_IN, data, cycle)
         self.client.request(data, flush=False)
@@ -175,10 +210,11 @@ class PinRig:
 class PinWorld:
     """The plant as the control loop sees it in pins mode (see the module docstring for the timing)."""
 
-    def __init__(self, world, rig: PinRig, link):
+    def __init__(self, world, rig: PinRig, link, faults: tuple = ()):
         if world._robot is None:
             raise ConfigError("--io pins needs the robot profile (motors with PWM duties)", "add --profile robot")
         self.world, self.rig, self.link = world, rig, link
+        self.faults = tuple(faults)
         self.held_duty = [0, 0, 0, 0]
         self.held_torque = [0.0, 0.0, 0.0, 0.0]
         self.duty_mismatch = 0          # periods where the pins' duties differ from HIL_ACTUATOR's
@@ -210,10 +246,16 @@ class PinWorld:
         pin_mv = S.battery_pin_mv(frame["battery_mv"], self.rig.map.divider)
         psi0 = list(side.plant.psi)
         c0 = link.cycle                                 # the control instant t_k, as the bridge reached it
+        t = w.time_s
         w.actuate(self.held_torque, self.held_duty)     # the plant through [t_k, t_k+1) with the pins' duties
         nxt = w.sensor_frame()
+        on = [f for f in self.faults if f.t_s <= t]
+        for f in on:
+            if f.kind == "ranger_silent":
+                ranges[f.index] = P.RANGE_SILENT
         rig.send_period(c0, c0, self._period_cycles, list(nxt["enc"]), psi0, list(side.plant.psi), self._k_rad,
-                        regs, ranges, pin_mv)
+                        regs, ranges, pin_mv, stuck=frozenset(f.index for f in on if f.kind == "encoder_stuck"),
+                        imu_nak=any(f.kind == "imu_nak" for f in on))
         # what the board will read on its pins, so the float64 twin mirrors the firmware's inputs
         frame["gyro_z"], frame["heading"] = S.registers_to_link(regs)
         frame["battery_mv"] = S.board_battery_mv(S.adc_code(pin_mv), int(self.rig.map.divider))
@@ -239,12 +281,12 @@ class PinWorld:
         return out
 
 
-def open_pin_world(world, link, recorder=None, pinmap: Path = PINMAP) -> PinWorld:
+def open_pin_world(world, link, recorder=None, pinmap: Path = PINMAP, faults=()) -> PinWorld:
     """Declare the robot board's pins on a SimavrLink's bridge and wrap ``world`` for the loop."""
     prof = world._robot.prof if world._robot is not None else None
     if prof is None:
         raise ConfigError("--io pins needs the robot profile (motors with PWM duties)", "add --profile robot")
     rig = PinRig(link._client, PinMap.load(pinmap), link.freq, prof.ranger.us_per_cm, prof.ranger.timeout_s,
                  recorder=recorder, cycles_to_ns=link.cycles_to_ns, cycle=link.cycle)
-    return PinWorld(world, rig, link)
+    return PinWorld(world, rig, link, tuple(PinFault.parse(f) for f in faults))
 

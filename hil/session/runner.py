@@ -169,7 +169,7 @@ class Session:
             if cfg.io == "pins":                 # the robot's parts on the firmware's pins from power-on (hil.session.pins)
                 from .pins import open_pin_world
 
-                world = open_pin_world(world, self.raw_link, self._writer())
+                world = open_pin_world(world, self.raw_link, self._writer(), faults=cfg.pin_faults)
             prepare(self.port, self.table, world.initial_pose(), self._writer())
             self.loop.run(world, wall0)
             telem_div = int({**self.table.defaults(), **cfg.params}.get("TELEM_DIV", 10))

@@ -464,6 +464,11 @@ static void state(pins_t *ps, int op) {
         break;
       case 'i': {
         if (end - p < 10 || end - p < 10 + p[9] || p[9] > 64 || p[8] + p[9] > 256) protocol_error("bad IMU record");
+        if (ps->imu_n == MAX_IMU_PENDING && ps->imu_pending[1].cycle <= ps->avr->cycle) {
+          /* no transfer since (an IMU that NAKs): the oldest is superseded by a newer one already due */
+          memmove(ps->imu_pending, ps->imu_pending + 1, (MAX_IMU_PENDING - 1) * sizeof *ps->imu_pending);
+          ps->imu_n--;
+        }
         if (ps->imu_n == MAX_IMU_PENDING) protocol_error("more than 16 IMU samples pending");
         imu_sample_t *s = &ps->imu_pending[ps->imu_n++];
         s->cycle = le(p, 8), s->offset = p[8], s->n = p[9];

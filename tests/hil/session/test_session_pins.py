@@ -94,3 +94,26 @@ def test_impossible_pin_sessions_are_refused(kw, text):
     cfg = SessionConfig(scenario="field", duration_s=1.0, **{"io": "pins", **kw})
     with pytest.raises(ConfigError, match=text):
         cfg.validate(ParamTable.load())
+
+
+SENSOR_FAULT = 128      # HIL_STATUS_SENSOR_FAULT: the robot board's drivers report a fault this step
+
+
+@pytest.mark.parametrize("fault, least", [("encoder_stuck:0@1.0", 20), ("ranger_silent:3@1.0", 8),
+                                          ("imu_nak@1.0", 95)])
+def test_faults_at_the_pins_reach_the_firmware(fault, least, frozen_robot_elf):
+    """A stuck encoder channel, a ranger that never echoes, an IMU that NAKs, from 1 s on: the board's
+    drivers flag HIL_STATUS_SENSOR_FAULT only after it, the session still runs every step."""
+    s = Session(SessionConfig(target="sim", scenario="field", controller="ah2", duration_s=2.0, elf=frozen_robot_elf,
+                              profile="robot", io="pins", pin_faults=[fault]))
+    result = s.run()
+    flagged = [st.k for st in s.steps if st.status & SENSOR_FAULT]
+    assert result.timing["replies"] == 200
+    assert flagged and min(flagged) >= 100 and len(flagged) >= least, flagged
+
+
+def test_bad_pin_fault_is_refused():
+    with pytest.raises(ConfigError, match="bad --pin-fault"):
+        SessionConfig(target="sim", profile="robot", io="pins", pin_faults=["encoder_stuck:7"]).validate(ParamTable.load())
+    with pytest.raises(ConfigError, match="needs --io pins"):
+        SessionConfig(target="sim", profile="robot", pin_faults=["imu_nak"]).validate(ParamTable.load())
