@@ -137,6 +137,7 @@ class PinRig:
         self.trig_pulses = 0
         self.twi_reads = 0
         self.events_in = 0
+        self.imu_nak = False
 
     # -- inputs ------------------------------------------------------------
     def send_period(self, cycle: int, c0: int, cycles: int, counts: list[int], psi0, psi1, k: float,
@@ -158,7 +159,9 @@ class PinRig:
             st.range_um(j, P.RANGE_TIMEOUT if r is None else r)
         st.imu_sample(c0, S.IMU_DATA_REG, imu_regs)
         st.adc_mv(self.map.adc_channel, battery_pin_mv)
-        st.imu_nak(imu_nak)
+        if imu_nak != self.imu_nak:                    # sent when it changes
+            st.imu_nak(imu_nak)
+            self.imu_nak = imu_nak
         data = P.encode_edges(edges) + st.encode()
         self._record(PINS_IN, data, cycle)
         self.client.request(data, flush=False)
@@ -253,9 +256,12 @@ class PinWorld:
         for f in on:
             if f.kind == "ranger_silent":
                 ranges[f.index] = P.RANGE_SILENT
+        faulty = {}                                     # keywords only while a --pin-fault acts
+        if on:
+            faulty = dict(stuck=frozenset(f.index for f in on if f.kind == "encoder_stuck"),
+                          imu_nak=any(f.kind == "imu_nak" for f in on))
         rig.send_period(c0, c0, self._period_cycles, list(nxt["enc"]), psi0, list(side.plant.psi), self._k_rad,
-                        regs, ranges, pin_mv, stuck=frozenset(f.index for f in on if f.kind == "encoder_stuck"),
-                        imu_nak=any(f.kind == "imu_nak" for f in on))
+                        regs, ranges, pin_mv, **faulty)
         # what the board will read on its pins, so the float64 twin mirrors the firmware's inputs
         frame["gyro_z"], frame["heading"] = S.registers_to_link(regs)
         frame["battery_mv"] = S.board_battery_mv(S.adc_code(pin_mv), int(self.rig.map.divider))
