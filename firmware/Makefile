@@ -286,7 +286,7 @@ $(AVR_DIR)/obj/tests/%.o: $(TEST_PROGRAMS)/%.S
 	$(Q)avr-gcc -mmcu=atmega2560 -g -MMD -MP -c -x assembler-with-cpp $< -o $@
 FLOAT_CHECK_ELF := $(AVR_DIR)/float_check.elf
 FLOAT_CHECK_OBJ := $(AVR_DIR)/obj/tests/float_check.o $(AVR_DIR)/obj/tests/float_ref.o \
-                   $(AVR_DIR)/obj/boards/avr/fast_float.o $(AVR_DIR)/obj/boards/avr/board_avr.o
+                   $(AVR_DIR)/obj/boards/avr/fast_float.o $(AVR_DIR)/obj/boards/avr/board_avr.o $(AVR_DIR)/obj/boards/avr/board_hil.o
 .PHONY: float-check
 float-check: $(FLOAT_CHECK_ELF)
 $(FLOAT_CHECK_ELF): $(FLOAT_CHECK_OBJ)
