@@ -36,11 +36,8 @@ def _port(name: str) -> tuple[int, int]:
     return ord(name[0].upper()), int(name[1])
 
 
-@dataclass
 class PinConfig:
     """The G request under construction; ids are the order of declaration within each kind."""
-
-    records: bytearray
 
     def __init__(self) -> None:
         self.records = bytearray()
@@ -90,7 +87,7 @@ def encode_edges(edges) -> bytes:
     edges = list(edges)
     per = 0xFFFF // EDGE.size
     for i in range(0, len(edges), per):
-        body = b"".join(EDGE.pack(c, i_, lv & 1) for c, i_, lv in edges[i:i + per])
+        body = b"".join(EDGE.pack(cycle, pin, level & 1) for cycle, pin, level in edges[i:i + per])
         out += b"E" + struct.pack("<H", len(body)) + body
     return bytes(out)
 
