@@ -9,7 +9,8 @@ from hil.summary import _fmt
 
 SECTIONS = (("speed", "Speed"), ("cycles", "Firmware cycles (ATmega2560, 16 MHz)"),
             ("budget", "Step budget per plant profile, and each stage's cycles"), ("memory", "Memory"),
-            ("link", "Link and headroom"), ("recording", "Recording"), ("campaign", "Campaign throughput"))
+            ("link", "Link and headroom"), ("robot", "Robot board (drivers on pins)"), ("recording", "Recording"),
+            ("campaign", "Campaign throughput"), ("pins", "Pin-level emulation (--io pins beside --io serial)"))
 
 
 def _target_text(f: Figure) -> str:

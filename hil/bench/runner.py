@@ -41,6 +41,7 @@ class BenchConfig:
     hot: int = 0                          # > 0: also profile awake cycles by address, this many top rows
     campaign: bool = False                # also the campaign throughput (batched reference, 1 and 2 workers)
     robot_s: float | None = None          # the robot-profile field session (default 20 s, quick: 1 s)
+    pins: bool = False                    # also pin-level emulation's cost (--io pins beside --io serial)
     progress: Callable[[str], None] | None = None
 
     def resolved(self) -> "BenchConfig":
@@ -51,8 +52,8 @@ class BenchConfig:
             profile_periods=self.profile_periods if self.profile_periods is not None else (50 if q else None),
             mcap_messages=self.mcap_messages or (2000 if q else 50000), elf=Path(self.elf), baud=self.baud,
             rate_hz=self.rate_hz,
-            repeat=max(1, self.repeat), hot=max(0, self.hot), campaign=self.campaign, progress=self.progress,
-            robot_s=self.robot_s or (1.0 if q else 20.0))
+            repeat=max(1, self.repeat), hot=max(0, self.hot), campaign=self.campaign, pins=self.pins,
+            progress=self.progress, robot_s=self.robot_s or (1.0 if q else 20.0))
 
 
 @dataclass
@@ -163,6 +164,24 @@ def run_bench(config: BenchConfig) -> BenchResult:
             fig(f"campaign_{key}" if not key.startswith("campaign") else key, label, ct[key], "sim s / wall s", how,
                 15000.0 if key == "campaign_2_workers" else None, HIGHER, "campaign")
 
+    if cfg.pins:
+        from . import pins_cost
+
+        _step(cfg, "pin-level emulation beside serial (robot profile, field)")
+        pc = pins_cost.measure(duration_s=2.0 if cfg.quick else 10.0, rounds=1 if cfg.quick else 3)
+        how = (f"python -m hil.bench.pins_cost: field AH2, robot profile, {pc['duration_s']:g} s sessions, "
+               f"{pc['rounds']} rounds serial/pins alternated, medians, load {pc['load_avg_1min']:.1f}")
+        for key, label, unit in (
+                ("pins_wall_per_sim_s", "pins mode: wall time", "s / sim s"),
+                ("pins_bridge_cpu_per_sim_s", "pins mode: bridge CPU (simavr + pins)", "s / sim s"),
+                ("serial_bridge_cpu_per_sim_s", "serial mode: bridge CPU", "s / sim s"),
+                ("pins_over_serial_bridge_cpu", "bridge CPU, pins / serial", "x"),
+                ("pins_edges_per_sim_s", "pins mode: encoder edges driven", "edges / sim s"),
+                ("pins_awake_fraction", "pins mode: AVR awake fraction", "fraction"),
+                ("pins_step_cycles_max", "pins mode: longest step (robot board)", "cycles")):
+            fig(key, label, pc.get(key), unit, how, None, INFO, "pins")
+        _robot_figures(cfg, fig, notes)
+
     _step(cfg, "MCAP write throughput")
     mcap = best_of(cfg.repeat, lambda: measure.mcap_write(cfg.mcap_messages), "mcap_write_msgs_per_s")
     fig("mcap_write_msgs_per_s", "MCAP write", mcap["mcap_write_msgs_per_s"], "msg/s",
@@ -192,6 +211,33 @@ def run_bench(config: BenchConfig) -> BenchResult:
                 host=platform.node(), python=platform.python_version(), machine=platform.machine(),
                 date=time.strftime("%Y-%m-%dT%H:%M:%S%z"), bench_wall_s=time.perf_counter() - t_start)
     return BenchResult(figs, float_ops, meta, notes, hot, hot_busiest)
+
+
+def _robot_figures(cfg: BenchConfig, fig, notes: list[str]) -> None:
+    """The robot board's encoder interrupts under the bridge's pins (hil.bench.robot_isr; with --pins), when built."""
+    from hil.paths import ROBOT_ELF
+
+    if not ROBOT_ELF.exists():
+        notes.append(f"robot board figures not measured: {ROBOT_ELF} is missing (make build)")
+        return
+    from hil.bench.robot_isr import measure_robot_isr
+
+    _step(cfg, "robot board: encoder interrupts on the bridge's pins")
+    r = measure_robot_isr(ROBOT_ELF)
+    how = ("python -m hil.bench.robot_isr: the robot ELF on the bridge's pins, awake cycles with edges less "
+           "the same span without (simavr enters interrupts in 0 cycles, the chip in 5-10)")
+    fig("robot_enc_edge_a_cycles", "robot: awake cycles per encoder A edge (INT2-5)", r["robot_enc_edge_a_cycles"],
+        "cycles", how, None, LOWER, "robot")
+    fig("robot_enc_edge_b_cycles", "robot: awake cycles per encoder B edge (PCINT0)", r["robot_enc_edge_b_cycles"],
+        "cycles", how, None, LOWER, "robot")
+    fig("robot_enc_cpu_at_top", "robot: CPU share of the encoders at 100 rpm on four wheels",
+        r["robot_enc_cpu_at_top"], "fraction", f"{r['robot_top_edges_per_s']:.0f} edges/s x mean cycles per edge "
+        "/ 16 MHz", None, LOWER, "robot")
+    for n in (1, 4):
+        fig(f"robot_enc_lossless_rate_{n}", f"robot: highest edge rate per wheel without a lost count ({n} wheel"
+            f"{'s' if n > 1 else ''}, edges in phase)", r[f"robot_enc_lossless_rate_{n}"], "edges/s",
+            f"spacings down to the first loss (robot_enc_lost or a count off), first loss at "
+            f"{r[f'robot_enc_loss_rate_{n}'] or 0:.0f} edges/s", r["robot_top_edges_per_s"] / 4, HIGHER, "robot")
 
 
 def _load_avg() -> float | None:
