@@ -37,12 +37,18 @@ PROFILE_HELP = {
 }
 
 
-def add_session_arguments(p: argparse.ArgumentParser, default_profile: str = "paper") -> None:
-    """The options of a session-running command; `hil run` passes default_profile="robot" (the robot of Table 6)."""
+def add_session_arguments(p: argparse.ArgumentParser, default_profile: str = "paper",
+                          default_scenario: str = "rect") -> None:
+    """The options of a session-running command; `hil run` passes the robot of Table 6 in its field arena."""
     p.add_argument("--target", default="sim",
                    help="sim (AVR build under simavr), host (host build on a pty), or a port: /dev/ttyACM0, "
                         "/dev/pts/N, rfc2217://host:port, socket://host:port (default: sim)")
-    p.add_argument("--scenario", default="rect", choices=SCENARIOS)
+    p.add_argument("--scenario", default=default_scenario, choices=SCENARIOS,
+                   help=f"desired path (default {default_scenario}; "
+                        + ("the field is the arena whose walls the robot's rangers see, which bounds its dead "
+                           "reckoning; on the open-floor rect and triangle the robot profile drifts metres "
+                           "from its path over the run (README, 'The robot profile')" if default_scenario == "field"
+                           else "the paper's rectangle") + ")")
     p.add_argument("--controller", default="ah2", choices=tuple(CONTROLLERS))
     p.add_argument("--uncertainty", type=float, default=0.2, help="parameter offset fraction on m_p, l, I_p (default 0.2)")
     p.add_argument("--variation", default="const", choices=VARIATIONS,
@@ -124,7 +130,7 @@ def config_from_args(args) -> SessionConfig:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_session_arguments(p, default_profile="robot")
+    add_session_arguments(p, default_profile="robot", default_scenario="field")
     p.add_argument("--record", type=Path, default=None, metavar="FILE.mcap", help="record every exchange to MCAP")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an existing --record file once the session has run to a verdict (exit 0 or 1); "
