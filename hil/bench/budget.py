@@ -11,11 +11,13 @@ from dataclasses import replace
 from pathlib import Path
 
 from hil.bench.errors import BenchError
+from hil.bench.figures import HIGHER, LOWER
+from hil.bench.profile import ReplayProfile
 
 STEP_BUDGET = 20000        # cycles at 100 Hz (tolerances' [timing.budget."100"], the issue's budget)
 HEADROOM_TARGET = 18000    # the robot profile's step with room for the estimator's fusion (issue 14 item 5)
 # the stages of firmware/bench/stage_cycles.cpp, in pipeline order
-STAGES = ("estimator_update", "control_heading", "adapt_values", "controller_tau_bar", "guard_apply",
+STAGES = ("estimator_update", "estimator_walls", "control_heading", "adapt_values", "controller_tau_bar", "guard_apply",
           "allocation", "motor_duties", "controller_adapt")
 
 
@@ -62,3 +64,49 @@ def robot_session(duration_s: float, elf: Path | None, baud: int, record: Path) 
         raise BenchError(f"the robot-profile benchmark session failed: {result.failure}",
                          "run 'hil run --target sim --profile robot --scenario field' to see why")
     return recorded_cycles(record)
+
+
+def stage_figures(notes: list[str]) -> dict:
+    """The stage benchmark's figures, or none (with a note) when its ELF is not built."""
+    from hil.bench import stage_cycles
+
+    try:
+        return stage_cycles.measure()
+    except BenchError as exc:
+        notes.append(f"stage cycles not measured: {exc}")
+        return {}
+
+
+def figures(fig, prof: ReplayProfile, robot: dict, stages: dict, robot_s: float) -> None:
+    """Step max / p99 and loop max per profile against the 100 Hz budget, the robot profile's headroom,
+    and every stage's cycles per profile (stage 6, the motor, included)."""
+    sec = "budget"
+    paper_how = (f"HIL_ACTUATOR.step_cycles / HIL_TELEMETRY.loop_cycles of the paper-profile rect AH2 session "
+                 f"replayed ({prof.periods} periods, no battery reading: stage 6 commands no duty)")
+    robot_how = (f"a recorded robot-profile field AH2 session of {robot_s:g} s ({robot['steps']} steps; duties on "
+                 "every step, the guard acting from about 12.5 s), its HIL_ACTUATOR / HIL_TELEMETRY cycles")
+    for prof_name, values, how in (("paper", dict(step_cycles_max=max(prof.step_cycles, default=None),
+                                                   step_cycles_p99=percentile(prof.step_cycles, 0.99),
+                                                   loop_cycles_max=max(prof.loop_cycles, default=None)), paper_how),
+                                   ("robot", robot, robot_how)):
+        fig(f"step_cycles_max_{prof_name}", f"{prof_name} profile: step cycles, max", values["step_cycles_max"],
+            "cycles", how, STEP_BUDGET, LOWER, sec)
+        fig(f"step_cycles_p99_{prof_name}", f"{prof_name} profile: step cycles, p99", values["step_cycles_p99"],
+            "cycles", how, None, LOWER, sec)
+        fig(f"loop_cycles_max_{prof_name}", f"{prof_name} profile: loop cycles, max", values["loop_cycles_max"],
+            "cycles", how, 40000, LOWER, sec)
+    fig("step_cycles_median_robot", "robot profile: step cycles, median", robot["step_cycles_median"], "cycles",
+        robot_how, None, LOWER, sec)
+    fig("step_headroom_robot", "robot profile: budget minus largest step", STEP_BUDGET - robot["step_cycles_max"],
+        "cycles", f"{STEP_BUDGET} - step_cycles_max_robot; >= {STEP_BUDGET - HEADROOM_TARGET} "
+        "leaves room for the estimator's fusion (issue 14 item 5)", STEP_BUDGET - HEADROOM_TARGET,
+        HIGHER, sec)
+    fig("stack_high_water_robot_bytes", "robot profile: stack high-water mark", robot["stack_high_water_bytes"], "B",
+        "largest HIL_TELEMETRY.stack_high_water of the robot-profile session", None, LOWER, sec)
+    stage_how = ("python -m hil.bench.stage_cycles (firmware/bench/stage_cycles.cpp): the largest of 47 steps "
+                 "on a slow curve, each stage timed alone in pipeline_step's sequence (52 cycles of timer read "
+                 "included); robot: battery reading, LAM_PROJECT 1, two rangers inside GUARD_DIST")
+    for prof_name in ("paper", "robot"):
+        for stage in ("pipeline_step", *STAGES):
+            fig(f"stage_cycles_{prof_name}_{stage}", f"{prof_name}: {stage}", stages.get(f"{prof_name}.{stage}"),
+                "cycles", stage_how, STEP_BUDGET if stage == "pipeline_step" else None, LOWER, sec)
