@@ -20,16 +20,13 @@ MAX_BYTES = 2 * 1024 * 1024
 
 @dataclass(frozen=True)
 class GoldenRun:
-    """One golden recording: scenario, controller, simulated seconds, plant profile; for the robot
-    profile the position-error limits of its verdict (its tracking is issue 14's open work, while the
-    file exists for what ``hil check`` judges on every build: numerics, the step budget, sizes)."""
+    """One golden recording: scenario, controller, simulated seconds, plant profile (every run must pass
+    the session's default verdict)."""
 
     scenario: str
     controller: str
     duration_s: float
     profile: str = "paper"
-    max_rms_position_error_m: float | None = None   # None: the session's default verdict
-    max_position_error_m: float | None = None
 
     @property
     def name(self) -> str:
@@ -41,8 +38,7 @@ GOLDEN_RUNS = (GoldenRun("rect", "h2", 20.0), GoldenRun("rect", "ah2", 20.0),
                GoldenRun("field", "h2", 20.0), GoldenRun("field", "ah2", 20.0),
                # the robot profile's busiest step (stage 6 and the guard near the field's walls): its
                # step is judged against the 100 Hz budget on every build (tests/hil/check/test_golden_check.py)
-               GoldenRun("field", "ah2", 20.0, profile="robot", max_rms_position_error_m=1.0,
-                         max_position_error_m=2.0))
+               GoldenRun("field", "ah2", 20.0, profile="robot"))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -101,16 +97,8 @@ def make_golden(run: GoldenRun, out_dir: Path, elf: Path) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     final = out_dir / run.name
     tmp = out_dir / f"{Path(run.name).stem}.session.mcap"   # the session's own file, rewritten compactly
-    from ..session.verdict import VerdictCriteria
-
-    verdict = VerdictCriteria()
-    if run.max_rms_position_error_m is not None:
-        verdict = replace(verdict, max_rms_position_error_m=run.max_rms_position_error_m)
-    if run.max_position_error_m is not None:
-        verdict = replace(verdict, max_position_error_m=run.max_position_error_m)
     cfg = SessionConfig(target="sim", scenario=run.scenario, controller=run.controller,
-                        duration_s=run.duration_s, record=tmp, elf=elf, overwrite=True, profile=run.profile,
-                        verdict=verdict)
+                        duration_s=run.duration_s, record=tmp, elf=elf, overwrite=True, profile=run.profile)
     try:
         result = Session(cfg).run()
         if not result.ok:                 # a golden file is a passing session, or nothing
