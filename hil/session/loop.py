@@ -15,13 +15,16 @@ from ..timeout import Timeout
 from .config import STATUS_LINK_LOSS
 from .metadata import jsonable
 from .result import StepRecord
+from ..record.worker import RecordingWorker
 
 
 class ControlLoop:
     """Advances ``world`` and the firmware behind ``port`` together; ``steps`` is what each step saw."""
 
-    def __init__(self, port, cfg, faults=None, agreement=None, recorder=None, progress=None, scene=None):
+    def __init__(self, port, cfg, faults=None, agreement=None, recorder=None, progress=None, scene=None,
+                 worker=None):
         self.port = port
+        self.worker = worker if worker is not None else RecordingWorker(threaded=False)
         self.scene = scene              # hil.record.foxglove.FoxgloveScene, or None
         self.cfg = cfg
         self.faults = faults
@@ -38,13 +41,14 @@ class ControlLoop:
         realtime = cfg.is_realtime
         now = port.now_ns()
         self.t0_ns = (now // 1_000_000 + 1) * 1_000_000   # control starts on the next whole ms
+        post, hand_over = self.worker.post, self.worker.hand_over
         if self.recorder is not None:
-            self.recorder.event(2, f"control starts: {cfg.scenario} {cfg.controller} at {cfg.rate_hz:g} Hz, "
+            post(self.recorder.event, 2, f"control starts: {cfg.scenario} {cfg.controller} at {cfg.rate_hz:g} Hz, "
                                    f"t0_ns={self.t0_ns}", self.t0_ns)
         if self.scene is not None:
             from ..record.foxglove import SceneGeometry
 
-            self.scene.start(SceneGeometry.from_world(world), self.t0_ns)
+            post(self.scene.start, SceneGeometry.from_world(world), self.t0_ns)
         torque = [0.0, 0.0, 0.0, 0.0]
         duty = [0, 0, 0, 0]
         slip_ns = 0
@@ -73,6 +77,7 @@ class ControlLoop:
                 frame = self.faults.sensor_frame(frame, world.time_s, log=log)
             seq = port.encoder.next_seq
             port.send(port.encoder.sensor_frame(frame))
+            hand_over()                       # the recording of the period so far runs while the firmware does
             if realtime:
                 t_k = port.now_ns()           # when it really left: jitter and latency are measured from here
             reply_ns, reply = self._await_actuator(seq, t_k, dt_ns, realtime)
@@ -89,7 +94,7 @@ class ControlLoop:
             self.steps.append(StepRecord(k, t_k, reply_ns, cycles, status, miss, answered))
             if answered:
                 if self.agreement is not None:
-                    self.agreement.add(reply)
+                    post(self.agreement.add, reply)     # after the twin's step for this frame (the tap's)
                 replies.restart()
                 answer_ns = reply_ns
             elif replies.expired():
@@ -99,16 +104,21 @@ class ControlLoop:
             world.actuate(torque, duty)      # the paper profile applies the torques, the robot the duties
             if self.recorder is not None or self.scene is not None:
                 truth = world.truth()
-                if self.recorder is not None:
-                    self.recorder.json("/plant/truth", jsonable(truth), max(0, t_k + dt_ns))
-                if self.scene is not None:
-                    self.scene.truth(truth["pose"], max(0, t_k + dt_ns), desired=world.desired(truth["t"])[0])
+                desired = world.desired(truth["t"])[0] if self.scene is not None else None
+                post(self._record_truth, truth, max(0, t_k + dt_ns), desired)
             k += 1
             if self.progress is not None:
                 wall = time.monotonic()
                 if wall - last_progress > 0.2 or world.done:
                     last_progress = wall
                     self.progress(world.time_s, world.n_steps * world.dt, {"rtf": world.time_s / max(1e-9, wall - wall0)})
+
+    def _record_truth(self, truth: dict, log_ns: int, desired) -> None:
+        """/plant/truth and the Foxglove pose channels (on the recording's writer)."""
+        if self.recorder is not None:
+            self.recorder.json("/plant/truth", jsonable(truth), log_ns)
+        if self.scene is not None:
+            self.scene.truth(truth["pose"], log_ns, desired=desired)
 
     def _await_actuator(self, seq: int, t_k: int, dt_ns: int, realtime: bool):
         """Wait for the HIL_ACTUATOR answering frame ``seq``: (arrival ns, msg) or (None, None)."""

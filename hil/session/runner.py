@@ -8,6 +8,7 @@ then the fault injector, then the rig (``FirmwarePort``).
 from __future__ import annotations
 
 import time
+from functools import partial
 from pathlib import Path
 from typing import Callable
 
@@ -21,13 +22,14 @@ from .metadata import session_metadata
 from .port import FirmwarePort
 from .result import SessionResult, build_result
 from .twin import Agreement
+from ..record.worker import Posted, RecordingWorker
 
 
 class Session:
     """Runs one session; ``run()`` returns a SessionResult or raises a HilError."""
 
     def __init__(self, config: SessionConfig, progress: Callable[[float, float, dict], None] | None = None,
-                 live=None, mavlink_forward: str | None = None):
+                 live=None, mavlink_forward: str | None = None, record_thread: bool = True):
         self.cfg = config
         self.live_config = live                  # hil.live.server.LiveConfig: serve a live view, or None
         self.mavlink_forward = mavlink_forward   # 'udp:HOST:PORT': mirror the firmware's bytes, or None
@@ -51,7 +53,9 @@ class Session:
 
             self.faults = FaultPlan.parse(config.faults, seed=config.seed)
         self.port = FirmwarePort(config, encoder, self._log, self.faults)
-        self.loop = ControlLoop(self.port, config, self.faults, self.agreement, progress=progress)
+        # the recording, the twin and the Foxglove channels on a writer thread; at once with a live view
+        self.worker = RecordingWorker(threaded=live is None and record_thread)
+        self.loop = ControlLoop(self.port, config, self.faults, self.agreement, progress=progress, worker=self.worker)
 
     @property
     def steps(self):
@@ -77,16 +81,19 @@ class Session:
                                      overwrite=cfg.overwrite,
                                      inputs=(cfg.elf or DEFAULT_ELF, cfg.host_binary or DEFAULT_HOST, cfg.signing_key))
         scene = self._open_watchers()
-        self.loop.recorder = self._writer()
+        self.loop.recorder = self._tee if self.live is not None else self.recorder
         link = open_link(cfg.target, elf=cfg.elf or DEFAULT_ELF, host_binary=cfg.host_binary or DEFAULT_HOST,
                          baud=cfg.baud, clock="monotonic" if cfg.is_realtime else "frame",
                          reset_on_open=cfg.reset_on_open, boot_delay_s=cfg.boot_delay_s)
         if cfg.kind == "host" and not cfg.is_realtime:     # the host build fed in lockstep: on session time
             link = SessionClockLink(link)
         # one tap at the firmware's end of the wire (inside the faults), like pyserial's spy://
-        tap = WireTap(self._writer(), LiveReference() if cfg.float64_twin else None, on_step=self.agreement.expect,
+        tap = WireTap(self.loop.recorder, LiveReference() if cfg.float64_twin else None, on_step=self.agreement.expect,
                       scene=scene, forward=self.forwarder)
-        link = TapLink(link, on_tx=tap.tx, on_rx=tap.rx)
+        if self.worker.threaded:
+            link = TapLink(link, on_tx=partial(self.worker.post, tap.tx), on_rx=partial(self.worker.post, tap.rx))
+        else:
+            link = TapLink(link, on_tx=tap.tx, on_rx=tap.rx)
         if self.faults is not None:
             link = self.faults.wrap_link(link, log=self._log)
         self.port.link = link
@@ -120,10 +127,18 @@ class Session:
         return self.loop.scene
 
     def _writer(self):
-        """Where the session writes: the recorder, or with --live the tee to recorder and live view."""
-        return self._tee if self.live is not None else self.recorder
+        """Where the session writes: the recorder, or with --live the tee to recorder and live view
+        (through the writer thread, in order with the loop's own recording)."""
+        writer = self._tee if self.live is not None else self.recorder
+        if writer is None or not self.worker.threaded:
+            return writer
+        return Posted(writer, self.worker)
 
     def _close(self) -> None:
+        try:
+            self.worker.close()                  # what the writer thread still holds goes in first
+        except Exception as exc:  # reported by drain() when the session itself went well
+            self.events.append(f"the recording's writer failed: {exc}")
         for watcher in (self.live, self.forwarder):
             if watcher is not None:
                 try:
@@ -167,6 +182,7 @@ class Session:
                                             f"on {self.live.url}; starting")
             prepare(self.port, self.table, world.initial_pose(), self._writer())
             self.loop.run(world, wall0)
+            self.worker.drain()                  # the twin's figures and the recording complete
             telem_div = int({**self.table.defaults(), **cfg.params}.get("TELEM_DIV", 10))
             result = build_result(cfg, world=world, port=self.port, steps=self.steps, agreement=self.agreement,
                                   faults=self.faults, telem_div=telem_div, wall_s=time.monotonic() - wall0,
