@@ -125,6 +125,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "(a lockstep session may otherwise end before Foxglove connects)")
     p.add_argument("--live-host", default="127.0.0.1", metavar="ADDR",
                    help="interface for --live (default 127.0.0.1, this machine only)")
+    p.add_argument("--no-pin", action="store_true",
+                   help="sim: let the rig and its bridge run on any core (default: both on one, where they "
+                        "hand over to each other faster)")
+    p.add_argument("--no-record-thread", action="store_true",
+                   help="record on the control loop's own thread (default: a writer thread, off the loop)")
     p.add_argument("--mavlink-forward", default=None, metavar="udp:HOST:PORT",
                    help="mirror the firmware's MAVLink stream as UDP datagrams, for mavutil "
                         "(udpin:HOST:PORT) or MAVProxy (--master=udpin:HOST:PORT) to watch live")
@@ -182,7 +187,8 @@ def run(args) -> int:
 
         ForwardTarget.parse(args.mavlink_forward)     # a bad address fails before anything starts
     progress = Progress(f"hil run {cfg.target}", enabled=not args.quiet)
-    session = Session(cfg, progress=progress, live=live, mavlink_forward=args.mavlink_forward)
+    session = Session(cfg, progress=progress, live=live, mavlink_forward=args.mavlink_forward,
+                      record_thread=not args.no_record_thread, pin_core=not args.no_pin)
     try:
         result = session.run()
     finally:

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from mcap.writer import CompressionType, Writer
+from mcap.writer import CompressionType
 
 from hil.record.channels import (
     EVENTS, JSON_CHANNELS, LOG_LEVELS, RAW_CHANNELS, SESSION_METADATA_NAME, ChannelSpec,
@@ -30,12 +30,35 @@ from hil.record.channels import (
     mavlink_topic, JSONSCHEMA_ENCODING, JSON_ENCODING,
 )
 from hil.record.errors import RecordingError
+from hil.record.mcap_fast import FastWriter
 from hil.record.output import OutputError, OutputFile
 
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}
 PROFILE = ""
 LIBRARY = "mecanum-hil hil.record"
+_JSON = json.JSONEncoder(separators=(",", ":"))      # json.dumps(payload, separators=...) without a new encoder per call
+_PLAIN_JSON = json.JSONEncoder(separators=(",", ":"), allow_nan=False, check_circular=False)
+
+
+def _str_keys(obj) -> bool:
+    """True when every dict inside ``obj`` (through dicts, lists and tuples) has only str keys."""
+    if isinstance(obj, dict):
+        return all(type(k) is str and _str_keys(v) for k, v in obj.items())
+    if isinstance(obj, (list, tuple)):
+        return all(_str_keys(v) for v in obj if isinstance(v, (dict, list, tuple)))
+    return True
+
+
+def plain_json(payload: Any) -> bytes | None:
+    """``payload`` as compact JSON when it holds only JSON's own values (dicts with str keys, lists,
+    tuples, str, int, finite floats, bool, None), else None: then it needs converting first (NaN, numpy
+    arrays, dataclasses). For such a payload the bytes equal json.dumps of its plain-value copy."""
+    try:
+        data = _PLAIN_JSON.encode(payload)
+    except (TypeError, ValueError):
+        return None
+    return data.encode() if _str_keys(payload) else None
 
 
 def check_metadata(name: str, data: dict[str, str]) -> dict[str, str]:
@@ -93,7 +116,7 @@ class Recorder:
             raise RecordingError(exc.problem, exc.fix) from None
         self.partial = self._out.partial   # the file being written until close() commits it
         self._file = self._out.file
-        self._writer = Writer(self._file, chunk_size=chunk_size,
+        self._writer = FastWriter(self._file, chunk_size=chunk_size,
                               compression=_COMPRESSION[compression], enable_data_crcs=True)
         self._channel_ids: dict[str, int] = {}
         self._schema_ids: dict[str, int] = {}
@@ -169,7 +192,7 @@ class Recorder:
     @staticmethod
     def _dumps(payload: dict[str, Any]) -> bytes:
         try:
-            return json.dumps(payload, separators=(",", ":")).encode()
+            return _JSON.encode(payload).encode()
         except (TypeError, ValueError) as exc:
             raise RecordingError(f"payload is not JSON-serialisable: {exc}",
                                  "pass plain dicts of numbers, strings and lists "
@@ -314,4 +337,4 @@ def kept_note(kept: Path, path: Path) -> str:
             f"'hil recover {kept} {path}' makes it a complete file")
 
 
-__all__ = ["Recorder", "check_metadata", "kept_note", "session_metadata"]
+__all__ = ["Recorder", "check_metadata", "kept_note", "plain_json", "session_metadata"]

@@ -15,7 +15,9 @@ from ..timeout import Timeout
 from .config import STATUS_LINK_LOSS
 from .metadata import jsonable
 from .result import StepRecord
+from ..record.channels import PLANT_TRUTH
 from ..record.worker import RecordingWorker
+from ..record.writer import Recorder, plain_json
 
 
 class ControlLoop:
@@ -115,8 +117,13 @@ class ControlLoop:
 
     def _record_truth(self, truth: dict, log_ns: int, desired) -> None:
         """/plant/truth and the Foxglove pose channels (on the recording's writer)."""
-        if self.recorder is not None:
-            self.recorder.json("/plant/truth", jsonable(truth), log_ns)
+        rec = self.recorder
+        if rec is not None:
+            data = plain_json(truth) if isinstance(rec, Recorder) else None
+            if data is not None:               # the same bytes as jsonable()'s copy would give, without the walk
+                rec.write(PLANT_TRUTH, data, log_ns)
+            else:
+                rec.json(PLANT_TRUTH.topic, jsonable(truth), log_ns)
         if self.scene is not None:
             self.scene.truth(truth["pose"], log_ns, desired=desired)
 

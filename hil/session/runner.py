@@ -29,12 +29,15 @@ class Session:
     """Runs one session; ``run()`` returns a SessionResult or raises a HilError."""
 
     def __init__(self, config: SessionConfig, progress: Callable[[float, float, dict], None] | None = None,
-                 live=None, mavlink_forward: str | None = None, record_thread: bool = True):
+                 live=None, mavlink_forward: str | None = None, record_thread: bool = True,
+                 pin_core: bool = True):
         self.cfg = config
         self.live_config = live                  # hil.live.server.LiveConfig: serve a live view, or None
         self.mavlink_forward = mavlink_forward   # 'udp:HOST:PORT': mirror the firmware's bytes, or None
         self.live = None
         self.forwarder = None
+        self.pin_core = pin_core                 # simavr: the rig's loop and its bridge on one core
+        self._unpinned: set[int] | None = None
         self.table = ParamTable.load()
         config.validate(self.table)
         self.progress = progress
@@ -82,6 +85,10 @@ class Session:
                                      inputs=(cfg.elf or DEFAULT_ELF, cfg.host_binary or DEFAULT_HOST, cfg.signing_key))
         scene = self._open_watchers()
         self.loop.recorder = self._tee if self.live is not None else self.recorder
+        if self.pin_core and cfg.kind == "sim":   # before the bridge starts: it inherits the core
+            from .affinity import pin_calling_thread
+
+            self._unpinned = pin_calling_thread()
         link = open_link(cfg.target, elf=cfg.elf or DEFAULT_ELF, host_binary=cfg.host_binary or DEFAULT_HOST,
                          baud=cfg.baud, clock="monotonic" if cfg.is_realtime else "frame",
                          reset_on_open=cfg.reset_on_open, boot_delay_s=cfg.boot_delay_s)
@@ -135,6 +142,11 @@ class Session:
         return Posted(writer, self.worker)
 
     def _close(self) -> None:
+        if self._unpinned is not None:           # the bridge keeps its core; this thread gets its own back
+            from .affinity import unpin
+
+            unpin(self._unpinned)
+            self._unpinned = None
         try:
             self.worker.close()                  # what the writer thread still holds goes in first
         except Exception as exc:  # reported by drain() when the session itself went well
