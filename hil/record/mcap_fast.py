@@ -3,7 +3,8 @@
 A session records about eleven messages per control period; mcap's own add_message builds a Message
 dataclass and writes it field by field through a RecordBuilder (most of the recorder's time). This
 subclass writes the same bytes (opcode, length, channel id, sequence, log and publish time, data),
-keeps the same chunk index, statistics and chunk-size rule, so the file is byte for byte what the
+keeps the same chunk index (each channel's message index packed in one go too), statistics and
+chunk-size rule, so the file is byte for byte what the
 plain Writer makes (tests/hil/record/test_mcap_fast.py). It uses the Writer's private state, so it
 checks that state is there and otherwise is the plain Writer.
 """
@@ -11,6 +12,7 @@ checks that state is there and otherwise is the plain Writer.
 from __future__ import annotations
 
 import struct
+from itertools import chain
 
 from mcap.opcode import Opcode
 from mcap.records import MessageIndex
@@ -18,6 +20,15 @@ from mcap.writer import Writer
 
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")     # opcode, record length, channel, sequence, log, publish time
 _MESSAGE_FIXED = 2 + 4 + 8 + 8               # the record's length without its data
+
+
+class _PackedIndex(MessageIndex):
+    """A chunk's message index for one channel, written in one pack (mcap writes 16 bytes at a time)."""
+
+    def write(self, stream) -> None:
+        n = len(self.records)
+        stream.write(struct.pack(f"<BQHI{2 * n}Q", Opcode.MESSAGE_INDEX, 2 + 4 + 16 * n, self.channel_id, 16 * n,
+                                 *chain.from_iterable(self.records)))
 
 
 class FastWriter(Writer):
@@ -53,7 +64,7 @@ class FastWriter(Writer):
         offset = buf.tell()
         index = chunk.message_indices.get(channel_id)
         if index is None:
-            index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
+            index = chunk.message_indices[channel_id] = _PackedIndex(channel_id=channel_id, records=[])
         index.records.append((log_time, offset))
         chunk.num_messages += 1
         buf.write(_MESSAGE_HEAD.pack(Opcode.MESSAGE, _MESSAGE_FIXED + len(data), channel_id, sequence,
