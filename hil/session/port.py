@@ -31,6 +31,7 @@ class FirmwarePort:
         self.telemetry: list = []
         self.heard_ns = -1                 # link time anything last came from the firmware
         self._pending: list = []           # decoded messages not consumed yet, with their link time
+        self.on_decoded = None             # f(chunk, msgs) for each chunk taken in (the tap, sharing the decoding)
 
     # -- clock ---------------------------------------------------------------
     def now_ns(self) -> int:
@@ -56,9 +57,13 @@ class FirmwarePort:
             self.ingest(self.link.poll(min(0.05, max(0.0, (until_ns - self.now_ns()) / 1e9))))
 
     def ingest(self, chunks) -> None:
+        on_decoded = self.on_decoded
         for ch in chunks:
             self.heard_ns = ch.link_ns
-            for msg in self.decoder.feed(ch.data):
+            msgs = self.decoder.feed(ch.data)
+            if on_decoded is not None:
+                on_decoded(ch, msgs)
+            for msg in msgs:
                 self._pending.append((ch.link_ns, msg))
                 self._observe(msg)
 

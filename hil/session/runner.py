@@ -97,7 +97,11 @@ class Session:
         # one tap at the firmware's end of the wire (inside the faults), like pyserial's spy://
         tap = WireTap(self.loop.recorder, LiveReference() if cfg.float64_twin else None, on_step=self.agreement.expect,
                       scene=scene, forward=self.forwarder)
-        if self.worker.threaded:
+        if self.worker.threaded and cfg.kind == "sim" and self.faults is None:
+            # the rig's decoder sees exactly the tap's bytes, one chunk per run: the tap records its messages
+            link = TapLink(link, on_tx=partial(self.worker.post, tap.tx))
+            self.port.on_decoded = partial(self.worker.post, tap.rx)
+        elif self.worker.threaded:
             link = TapLink(link, on_tx=partial(self.worker.post, tap.tx), on_rx=partial(self.worker.post, tap.rx))
         else:
             link = TapLink(link, on_tx=tap.tx, on_rx=tap.rx)

@@ -50,7 +50,9 @@ class WireTap:
             for step in steps:
                 self.on_step(step)
 
-    def rx(self, chunk) -> None:
+    def rx(self, chunk, msgs=None) -> None:
+        """What the firmware sent; ``msgs``: the messages already decoded from exactly this stream (the
+        rig's own decoder, when nothing lies between it and the wire), else decoded here."""
         rec, scene = self.recorder, self.scene
         if self.forward is not None:
             self.forward.send(chunk.data)
@@ -59,7 +61,7 @@ class WireTap:
         if rec is not None:
             rec.raw("rx", chunk.data, chunk.host_ns, chunk.link_ns, chunk.cycles)
         log_ns = max(0, chunk.link_ns)
-        for msg in self._rx_decoder.feed(chunk.data):
+        for msg in self._rx_decoder.feed(chunk.data) if msgs is None else msgs:
             if rec is not None:
                 rec.mavlink("rx", msg, log_ns)
             if scene is not None:
