@@ -39,12 +39,13 @@ class PartTimer:
 
     def __init__(self) -> None:
         self.totals: dict[str, float] = defaultdict(float)
+        self.calls: dict[str, int] = defaultdict(int)
         self._local = threading.local()
         self._undo: list = []
 
     def wrap(self, owner, name: str, part: str) -> None:
         fn = owner.__dict__[name]
-        totals, local = self.totals, self._local
+        totals, calls, local = self.totals, self.calls, self._local
 
         def timed(*args, **kwargs):
             stack = getattr(local, "stack", None)
@@ -59,6 +60,7 @@ class PartTimer:
                 inner = stack.pop()
                 where = part if threading.current_thread() is threading.main_thread() else "writer thread: " + part
                 totals[where] += took - inner
+                calls[where] += 1
                 if stack:
                     stack[-1] += took
 
@@ -173,6 +175,9 @@ def main(argv: list[str] | None = None) -> int:
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"session {cfg.duration_s:g} s simulated, wall {wall:.2f} s (rtf {cfg.duration_s / wall:.2f} x), "
           f"rig CPU {rig_cpu:.2f} s, bridge CPU {bridge:.2f} s, load average {load}, ok={result.ok}")
+    periods = len(session.steps)
+    runs = timer.calls.get("pipe wait and hand-off", 0)
+    print(f"  exchanges with the bridge: {runs} for {periods} control periods ({runs / max(1, periods):.3f} a period)")
     for name, secs in rows:
         print(f"  {name:<48} {secs:7.2f} s  {100 * secs / wall:5.1f} %")
     return 0 if result.ok else 1
