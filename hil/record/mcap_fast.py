@@ -22,6 +22,14 @@ _MESSAGE_HEAD = struct.Struct("<BQHIQQ")     # opcode, record length, channel, s
 _MESSAGE_FIXED = 2 + 4 + 8 + 8               # the record's length without its data
 
 
+def _widen(span, first: bool, log_time: int) -> None:
+    """The file's or the chunk's message start and end time, taking in one more message (as mcap does)."""
+    if first or log_time < span.message_start_time:
+        span.message_start_time = log_time
+    if log_time > span.message_end_time:
+        span.message_end_time = log_time
+
+
 class _PackedIndex(MessageIndex):
     """A chunk's message index for one channel, written in one pack (mcap writes 16 bytes at a time)."""
 
@@ -45,21 +53,11 @@ class FastWriter(Writer):
         if not self._lean:
             return super().add_message(channel_id, log_time, data, publish_time, sequence)
         stats = self._Writer__statistics
-        if stats.message_count == 0:
-            stats.message_start_time = log_time
-        elif log_time < stats.message_start_time:
-            stats.message_start_time = log_time
-        if log_time > stats.message_end_time:
-            stats.message_end_time = log_time
+        _widen(stats, stats.message_count == 0, log_time)
         stats.channel_message_counts[channel_id] += 1
         stats.message_count += 1
         chunk = self._Writer__chunk_builder
-        if chunk.num_messages == 0:
-            chunk.message_start_time = log_time
-        elif log_time < chunk.message_start_time:
-            chunk.message_start_time = log_time
-        if log_time > chunk.message_end_time:
-            chunk.message_end_time = log_time
+        _widen(chunk, chunk.num_messages == 0, log_time)
         buf = chunk.record_writer._buffer
         offset = buf.tell()
         index = chunk.message_indices.get(channel_id)
