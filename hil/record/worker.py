@@ -11,7 +11,8 @@ thread as before, so a killed session loses at most the last second and the few 
 
 An error on the thread (a full disk: RecordingError) stops the work and is raised in the loop by
 the next ``hand_over()``, ``drain()`` or ``close()``. ``threaded=False`` runs each call at once
-(the live view and the MAVLink mirror keep their own threads' timing that way).
+(the session does so with a live view and in real time, where a GIL hand-over from the writer could
+cost a deadline).
 """
 
 from __future__ import annotations

@@ -56,8 +56,9 @@ class Session:
 
             self.faults = FaultPlan.parse(config.faults, seed=config.seed)
         self.port = FirmwarePort(config, encoder, self._log, self.faults)
-        # the recording, the twin and the Foxglove channels on a writer thread; at once with a live view
-        self.worker = RecordingWorker(threaded=live is None and record_thread)
+        # the recording, the twin and the Foxglove channels on a writer thread; at once with a live view and in
+        # real time (a GIL hand-over from the writer can take milliseconds: a deadline's worth at 100 Hz)
+        self.worker = RecordingWorker(threaded=live is None and record_thread and not config.is_realtime)
         self.loop = ControlLoop(self.port, config, self.faults, self.agreement, progress=progress, worker=self.worker)
 
     @property
