@@ -34,12 +34,15 @@ class CampaignOutcome:
 
 
 def make_tasks(runs: list, jobs: int, batch: Optional[int] = None) -> list:
-    """Reference runs grouped by trajectory and timing, in batches; every sim/host run a task of its own."""
+    """Paper-profile reference runs grouped by trajectory and timing, in batches; every other run (robot-profile
+    reference runs take the one-at-a-time loop; sim and host runs are one session each) a task of its own."""
     blobs: dict = {}
     tasks, groups = [], {}
     for run in runs:
-        if run.target == "reference":
+        if run.target == "reference" and run.profile != "robot":
             groups.setdefault((run.scenario, run.duration_s, run.rate_hz), []).append(run)
+        elif run.target == "reference":
+            tasks.append([run])
         else:
             if run.firmware_sha256 not in blobs:
                 data = Path(run.firmware).read_bytes()

@@ -1,8 +1,11 @@
 """The worker side: run one task (a list of RunSpecs) and return one row per run, never raising for a run.
 
-Reference runs of a task go through plant.batch together (bit-identical to running them one at a time, so
-the row does not depend on how runs were split into tasks or onto workers); sim and host runs are one
-emulated Session each, on the firmware bytes that came with the task (checked by sha256 here).
+Reference runs of the paper profile go through plant.batch together (bit-identical to running them one at a
+time, so the row does not depend on how runs were split into tasks or onto workers); the batched kernel does
+not model the robot profile (motors, drivers, battery, traction, its sensors), so robot-profile reference runs
+take the one-at-a-time loop (plant.sim.run_closed_loop). The row's `loop` column says which ran: `batch`,
+`per_run`, or `session`. Sim and host runs are one emulated Session each, on the firmware bytes that came with
+the task (checked by sha256 here), with the task's plant profile.
 """
 from __future__ import annotations
 
@@ -20,7 +23,7 @@ from typing import Optional
 from .spec import RunSpec
 
 CONFIG_KEYS = ("target", "scenario", "controller", "profile", "uncertainty", "variation", "seed", "duration_s",
-               "rate_hz", "firmware", "firmware_sha256")
+               "rate_hz", "firmware", "firmware_sha256", "profile_sha256")
 
 
 @dataclass
@@ -89,21 +92,63 @@ def _reference_jobs(run: RunSpec, params_by_set: dict):
 
     if run.fail:
         raise FailedOnPurpose(f"seed {run.seed} is in the spec's fail_seeds")
+    check_profile(run)
     cfg = WorldConfig(scenario=run.scenario, controller=run.controller, uncertainty=run.uncertainty,
-                      variation=run.variation, seed=run.seed, control_rate_hz=run.rate_hz, duration_s=run.duration_s)
+                      variation=run.variation, seed=run.seed, control_rate_hz=run.rate_hz, duration_s=run.duration_s,
+                      profile=run.profile)
     if run.params not in params_by_set:
         params_by_set[run.params] = ControllerParams.from_toml(**dict(run.params))
     return cfg, params_by_set[run.params]
 
 
+def check_profile(run: RunSpec) -> None:
+    """A robot-profile run uses the plant/robot.toml it was expanded with (same sha256 on this worker)."""
+    if run.profile != "robot":
+        return
+    from plant.profiles import ROBOT_TOML
+    from .firmware import sha256_file
+
+    got = sha256_file(ROBOT_TOML)
+    if got != run.profile_sha256:
+        raise ValueError(f"plant/robot.toml here has sha256 {got[:12]}, the campaign was expanded with "
+                         f"{run.profile_sha256[:12]}: the worker's checkout differs")
+
+
+def _run_per_run(runs: list, rows: dict, params_by_set: dict) -> None:
+    """Reference runs the batched kernel does not model (the robot profile): one at a time, plant.sim's loop."""
+    from plant.sim import controller_params_for, run_closed_loop
+
+    for run in runs:
+        t0 = time.perf_counter()
+        try:
+            cfg, cparams = _reference_jobs(run, params_by_set)
+            metrics = run_closed_loop(cfg, cparams).metrics
+        except Exception as exc:      # noqa: BLE001 - a bad run is a row, never the end of the campaign
+            rows[run.index] = _error_row(run, exc, time.perf_counter() - t0)
+            continue
+        rows[run.index] = _ok_row(run, metrics, controller_params_for(cfg, cparams), "per_run")
+
+
+def _ok_row(run: RunSpec, metrics: dict, cparams, loop: str) -> dict:
+    row = base_row(run)
+    row.update(status="ok", error="", loop=loop)
+    row.update(_figures(metrics))
+    row["config"] = json.dumps({**run.config(), "controller_params": cparams.as_dict()}, sort_keys=True, default=str)
+    return row
+
+
 def _run_reference(runs: list) -> list:
-    """Reference runs through plant.batch; a run whose set-up fails is an error row, the others still run."""
+    """Reference runs: the paper profile's through plant.batch, the robot profile's one at a time; a run whose
+    set-up fails is an error row, the others still run."""
     from plant.batch import run_batch
     from plant.sim import controller_params_for
 
     rows: dict = {}
     jobs, ok_runs, params_by_set = [], [], {}
+    _run_per_run([r for r in runs if r.profile == "robot"], rows, params_by_set)
     for run in runs:
+        if run.profile == "robot":
+            continue
         try:
             jobs.append(_reference_jobs(run, params_by_set))
             ok_runs.append(run)
@@ -122,12 +167,7 @@ def _run_reference(runs: list) -> list:
                 except Exception as exc:  # noqa: BLE001
                     rows[run.index] = _error_row(run, exc, time.perf_counter() - t0)
         for run, (cfg, cparams), metrics in outcomes:
-            row = base_row(run)
-            row.update(status="ok", error="")
-            row.update(_figures(metrics))
-            row["config"] = json.dumps({**run.config(), "controller_params": controller_params_for(cfg, cparams).as_dict()},
-                                       sort_keys=True, default=str)
-            rows[run.index] = row
+            rows[run.index] = _ok_row(run, metrics, controller_params_for(cfg, cparams), "batch")
     return [rows[r.index] for r in runs]
 
 
@@ -140,18 +180,21 @@ def _run_session(run: RunSpec, blobs: dict, record_dir: Optional[str]) -> dict:
     try:
         if run.fail:
             raise FailedOnPurpose(f"seed {run.seed} is in the spec's fail_seeds")
+        check_profile(run)
         name, data = blobs[run.firmware_sha256]
         path = materialize(name, data, run.firmware_sha256)
         record = Path(record_dir) / f"{run.run_id}.mcap" if record_dir else None
         cfg = SessionConfig(target=run.target, scenario=run.scenario, controller=run.controller,
                             uncertainty=run.uncertainty, variation=run.variation, rate_hz=run.rate_hz,
                             duration_s=run.duration_s, seed=run.seed, params=dict(run.params), record=record,
+                            profile=run.profile,
                             elf=path if run.target == "sim" else None, host_binary=path if run.target == "host" else None)
         result = Session(cfg).run()
     except Exception as exc:          # noqa: BLE001 - a failed session is a row with its error
         return _error_row(run, exc, time.perf_counter() - t0)
     row = base_row(run)
-    row.update(status="ok" if result.ok else "error", error="" if result.ok else "session reported failure")
+    row.update(status="ok" if result.ok else "error", error="" if result.ok else "session reported failure",
+               loop="session")
     row.update(_figures(result.flat()))
     row["config"] = json.dumps(result.config, sort_keys=True, default=str)
     return row

@@ -9,6 +9,7 @@ checks key on it). TOML layout (see hil/campaign/specs/*.toml):
     target = ["reference"]              # reference | sim | host
     scenario = ["rect"]
     controller = ["h2", "ah2"]
+    profile = ["paper", "robot"]        # plant profiles (plant/profiles.py); default paper
     uncertainty = [0.0, 0.2]
     variation = ["const"]
     seeds = "0..9"                      # a range, a list, or a mix: [0, 3, "10..19"]
@@ -33,9 +34,9 @@ from typing import Any, Optional
 
 from ..errors import ConfigError
 from ..session import CONTROLLERS, SCENARIOS, VARIATIONS, REPO_ROOT
+from plant.profiles import PROFILES, ROBOT_TOML     # paper (the paper's ideal robot) and robot (Table 6's parts)
 
 TARGETS = ("reference", "sim", "host")
-PROFILES = ("nominal",)          # the plant model of today; the axis takes more when the plant offers them
 AXES = ("target", "scenario", "controller", "profile", "uncertainty", "variation", "duration_s", "firmware")
 GATE_STATS = ("mean", "lower", "upper", "max", "min")
 
@@ -102,6 +103,7 @@ class RunSpec:
     params: tuple                        # ((name, value), ...) sorted by name
     firmware: str = ""                   # ELF (sim) or host binary (host); "" for reference
     firmware_sha256: str = ""
+    profile_sha256: str = ""             # robot: sha256 of the plant/robot.toml the run uses (checked on the worker)
     fail: bool = False                   # a run that fails on purpose (tests, and to check the failure path)
 
     def config(self) -> dict:
@@ -129,7 +131,7 @@ class CampaignSpec:
     target: list = field(default_factory=lambda: ["reference"])
     scenario: list = field(default_factory=lambda: ["rect"])
     controller: list = field(default_factory=lambda: ["h2", "ah2"])
-    profile: list = field(default_factory=lambda: ["nominal"])
+    profile: list = field(default_factory=lambda: ["paper"])
     uncertainty: list = field(default_factory=lambda: [0.2])
     variation: list = field(default_factory=lambda: ["const"])
     duration_s: list = field(default_factory=lambda: [None])
@@ -174,8 +176,9 @@ class CampaignSpec:
 
     def expand(self) -> list[RunSpec]:
         """All runs, in a fixed order (axes as listed in AXES, then params by name, then seeds)."""
-        from .firmware import firmware_for
+        from .firmware import firmware_for, sha256_file
 
+        profile_sha = {p: sha256_file(ROBOT_TOML) if p == "robot" else "" for p in self.profile}
         names = sorted(self.params)
         param_grid = list(itertools.product(*(self.params[n] for n in names))) or [()]
         runs: list[RunSpec] = []
@@ -188,7 +191,7 @@ class CampaignSpec:
                     runs.append(RunSpec(len(runs), target, scenario, controller, profile, float(unc), var, int(seed),
                                         None if dur is None else float(dur), float(self.rate_hz),
                                         tuple((n, float(v)) for n, v in zip(names, pvals)), fw, sha,
-                                        seed in self.fail_seeds))
+                                        profile_sha[profile], seed in self.fail_seeds))
         return runs
 
 

@@ -27,7 +27,7 @@ def test_seed_ranges_and_bad_specs_are_refused():
             parse_seeds(bad)
     for data in ({"campaign": {"scenaro": ["rect"]}},             # a typo is an error, not a default
                  {"campaign": {"scenario": ["moon"]}},
-                 {"campaign": {"profile": ["realistic"]}},        # the axis exists; the plant has one profile
+                 {"campaign": {"profile": ["realistic"]}},        # paper and robot only
                  {"campaign": {"uncertainty": [1.5]}},
                  {"campaign": {"params": {"NO_SUCH_PARAM": [1.0]}}},
                  {"campaign": {}, "gate": [{"metric": "rms_position_error_m"}]},
@@ -225,3 +225,35 @@ def test_a_figure_of_mixed_kinds_is_kept_as_text(tmp_path):
     write_results(rows, tmp_path / "m.parquet")
     back, _ = read_results(tmp_path / "m.parquet")
     assert [r["x"] for r in back] == ["1.5", "n/a"] and [r["n"] for r in back] == [2.0, 3.5]
+
+
+def test_profile_axis_runs_robot_runs_one_at_a_time_and_says_so(tmp_path):
+    """paper rows come from the batched kernel, robot rows from the one-at-a-time loop (the kernel does not
+    model the robot's motors): each row names its loop and equals plant.sim's run of its configuration."""
+    from plant.params import ControllerParams
+    from plant.profiles import ROBOT_TOML
+    from plant.sim import run_closed_loop
+    from plant.world import WorldConfig
+    from hil.campaign.firmware import sha256_file
+
+    rc = main(["campaign", "run", "--out", str(tmp_path / "p.parquet"), "--target", "reference", "--scenario", "rect",
+               "--controller", "h2,ah2", "--profile", "paper,robot", "--uncertainty", "0.2", "--duration", "1.5",
+               "--seeds", "0..1", "--jobs", "1", "--quiet"])
+    assert rc == 0
+    rows = read_results(tmp_path / "p.parquet")[0]
+    assert len(rows) == 8 and all(r["status"] == "ok" for r in rows)
+    assert {(r["profile"], r["loop"]) for r in rows} == {("paper", "batch"), ("robot", "per_run")}
+    assert {r["profile_sha256"] for r in rows if r["profile"] == "robot"} == {sha256_file(ROBOT_TOML)}
+    assert {r["profile_sha256"] for r in rows if r["profile"] == "paper"} == {""}
+    cp = ControllerParams.from_toml()
+    for prof in ("paper", "robot"):
+        r = next(x for x in rows if x["profile"] == prof and x["controller"] == "ah2" and x["seed"] == 1)
+        want = run_closed_loop(WorldConfig(scenario="rect", controller="ah2", uncertainty=0.2, seed=1, duration_s=1.5,
+                                           profile=prof), cp).metrics
+        assert r["rms_position_error_m"] == want["rms_position_error_m"]
+        assert r["energy_tau2"] == want["energy_tau2"] and r["max_position_error_m"] == want["max_position_error_m"]
+    robot = [r for r in rows if r["profile"] == "robot"]
+    paper = [r for r in rows if r["profile"] == "paper"]
+    # the two profiles are different plants: the same seed does not give the same error
+    assert {r["rms_position_error_m"] for r in robot}.isdisjoint({r["rms_position_error_m"] for r in paper})
+    assert json.loads(robot[0]["config"])["controller_params"]["LAM_PROJECT"] == 1
