@@ -56,6 +56,14 @@ def run_batch(jobs: Sequence[tuple[WorldConfig, ControllerParams]], chunk_steps:
     return BatchResult(metrics, wall)
 
 
+def warm_kernel() -> float:
+    """Load the compiled kernel (numba's on-disk cache; a compile on a fresh checkout) with a one-step run, so a
+    worker pays for it once, before its first task; the seconds it took."""
+    t0 = time.perf_counter()
+    run_batch([(WorldConfig(duration_s=0.01, sensor_noise=False), ControllerParams.from_toml())])
+    return time.perf_counter() - t0
+
+
 class _SharedKey:
     """What the shared arrays depend on (hash and equality), carrying a world and params that compute them."""
 

@@ -1,74 +1,109 @@
 """Campaign throughput of the reference target, in simulated seconds per wall second (printed, never asserted):
 
-    python -m hil.bench.campaign_throughput [--duration S] [--runs N] [--json]
+    python -m hil.bench.campaign_throughput [--duration S] [--runs N] [--rounds R] [--json]
 
-- per_run_loop: plant.sim.run_closed_loop, one run at a time (the plain-Python loop)
-- batched_n1 / n100 / n1000: plant.batch.run_batch of N runs at once (numba, its default threads)
-- campaign_1_worker / campaign_2_workers: a whole `hil campaign run` of N runs (in this process with one
-  numba thread; two pinned worker processes), results file written, as a user sees it
+- per_run_loop / per_run_loop_robot: plant.sim.run_closed_loop, one run at a time (the plain-Python loop), the
+  paper profile and the robot profile (which campaigns run this way: the batched kernel does not model it)
+- batched_n1 / n100 / n1000: plant.batch.run_batch of N runs at once in this process (numba's default threads)
+- workers_start_1 / workers_start_2: seconds to start a pool of 1 / 2 pinned worker processes and warm them
+  (spawn, imports, the kernel loaded from numba's cache), in parallel
+- campaign_1_worker / campaign_2_workers: a whole `hil campaign run` of N runs (results file written) on a pool
+  of 1 / 2 pinned workers already started: the pools are made once and reused by every round; the rounds
+  alternate 1 and 2 workers side by side, the figure is their median, every round printed with its load
+- campaign_2_workers_cold: the same campaign with its own fresh pool, start-up included (what one
+  `hil campaign run --jobs 2` of this size costs a user)
 
-The first batched call pays numba's load from its on-disk cache (or its compile on a fresh checkout):
-that call is made once before anything is timed and reported as kernel_load_s. The campaign figures
-include what a user waits for: worker start-up (spawn, imports, kernel load: a few seconds with two
-workers), task set-up and the results file.
+The machine may be shared: the 1-minute load average is taken with every figure (load_* keys).
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 
-def _jobs(n: int, duration_s: float):
+def _jobs(n: int, duration_s: float, profile: str = "paper"):
     from plant.params import ControllerParams
     from plant.world import WorldConfig
 
     cp = ControllerParams.from_toml()
     return [(WorldConfig(scenario="rect", controller=("h2", "ah2")[i % 2], uncertainty=0.2, variation="const",
-                         seed=i, duration_s=duration_s), cp) for i in range(n)]
+                         seed=i, duration_s=duration_s, profile=profile), cp) for i in range(n)]
 
 
-def measure(duration_s: float = 60.0, runs: int = 1000, big_n: int = 1000) -> dict:
-    """The figures (sim-s per wall-s) and how they were taken."""
+def _load() -> float:
+    return os.getloadavg()[0]
+
+
+def measure(duration_s: float = 60.0, runs: int = 1000, big_n: int = 1000, rounds: int = 2,
+            robot_duration_s: float = 5.0) -> dict:
+    """The figures (sim-s per wall-s, start-up in s) and how they were taken, each with its load average."""
     import numba
 
     from hil.campaign.driver import run_campaign
+    from hil.campaign.executors import LocalExecutor
     from hil.campaign.spec import CampaignSpec
-    from plant.batch import run_batch
+    from plant.batch import run_batch, warm_kernel
     from plant.sim import run_closed_loop
 
     out: dict = {"duration_s": duration_s, "cores": len(os.sched_getaffinity(0)), "numba_threads": numba.get_num_threads(),
-                 "load_avg_1min": os.getloadavg()[0]}
-    t0 = time.perf_counter()
-    run_batch(_jobs(1, 0.05))
-    out["kernel_load_s"] = time.perf_counter() - t0
-    cfg, cp = _jobs(1, duration_s)[0]
-    t0 = time.perf_counter()
-    run_closed_loop(cfg, cp)
-    out["per_run_loop"] = duration_s / (time.perf_counter() - t0)
+                 "load_avg_1min": _load()}
+
+    def put(key: str, value: float) -> None:
+        out[key], out[f"load_{key}"] = value, _load()
+
+    put("kernel_load_s", warm_kernel())
+    for key, prof, dur in (("per_run_loop", "paper", duration_s), ("per_run_loop_robot", "robot", robot_duration_s)):
+        cfg, cp = _jobs(1, dur, prof)[0]
+        t0 = time.perf_counter()
+        run_closed_loop(cfg, cp)
+        put(key, dur / (time.perf_counter() - t0))
     for n in (1, 100, big_n):
         jobs = _jobs(n, duration_s)
         t0 = time.perf_counter()
         run_batch(jobs)
-        out[f"batched_n{n}"] = n * duration_s / (time.perf_counter() - t0)
+        put(f"batched_n{n}", n * duration_s / (time.perf_counter() - t0))
     spec = CampaignSpec(name="bench", controller=["h2", "ah2"], uncertainty=[0.2], duration_s=[duration_s],
                         seeds=list(range(runs // 2)))
-    with tempfile.TemporaryDirectory() as tmp:
-        threads = numba.get_num_threads()
-        numba.set_num_threads(1)
-        try:
-            one = run_campaign(spec, Path(tmp) / "one.parquet", [], jobs=1, progress=False)
-        finally:
-            numba.set_num_threads(threads)
-        two = run_campaign(spec, Path(tmp) / "two.parquet", [], jobs=2, progress=False)
-    out["campaign_1_worker"] = one.sim_rate
-    out["campaign_2_workers"] = two.sim_rate
     out["campaign_runs"] = len(spec.expand())
+    pools = {}
+    try:
+        for w in (1, 2):
+            pools[w] = LocalExecutor(w)
+            put(f"workers_start_{w}", pools[w].wait_ready())
+        rates: dict = {1: [], 2: []}
+        out["rounds"] = []
+        with tempfile.TemporaryDirectory() as tmp:
+            for r in range(rounds):
+                for w in (1, 2):
+                    res = run_campaign(spec, Path(tmp) / f"r{r}w{w}.parquet", [], progress=False, executor=pools[w])
+                    rates[w].append(res.sim_rate)
+                    out["rounds"].append({"workers": w, "sim_s_per_wall_s": res.sim_rate, "wall_s": res.wall_s,
+                                          "load_avg_1min": _load()})
+            for w, key in ((1, "campaign_1_worker"), (2, "campaign_2_workers")):
+                put(key, statistics.median(rates[w]))
+            cold = run_campaign(spec, Path(tmp) / "cold.parquet", [], jobs=2, progress=False)
+            put("campaign_2_workers_cold", cold.sim_rate)
+    finally:
+        for pool in pools.values():
+            pool.close()
     return out
+
+
+LABELS = (("kernel_load_s", "kernel load from numba's cache", "s"),
+          ("per_run_loop", "one run at a time (plain Python), paper", "sim-s/wall-s"),
+          ("per_run_loop_robot", "one run at a time, robot profile", "sim-s/wall-s"),
+          ("batched_n1", "batched, N = 1", "sim-s/wall-s"), ("batched_n100", "batched, N = 100", "sim-s/wall-s"),
+          ("workers_start_1", "start 1 worker (spawn, imports, kernel)", "s"),
+          ("workers_start_2", "start 2 workers, in parallel", "s"),
+          ("campaign_1_worker", "campaign, 1 started worker", "sim-s/wall-s"),
+          ("campaign_2_workers", "campaign, 2 started workers", "sim-s/wall-s"),
+          ("campaign_2_workers_cold", "campaign, 2 workers, start-up included", "sim-s/wall-s"))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -77,20 +112,25 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per run (default 60)")
     p.add_argument("--runs", type=int, default=1000, help="runs of the campaign figures (default 1000)")
     p.add_argument("--big-n", type=int, default=1000, help="the largest batch (default 1000)")
+    p.add_argument("--rounds", type=int, default=2, help="side-by-side rounds of 1 and 2 workers (default 2)")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
-    fig = measure(args.duration, args.runs, args.big_n)
+    fig = measure(args.duration, args.runs, args.big_n, max(1, args.rounds))
     if args.json:
         json.dump(fig, sys.stdout, indent=2)
         sys.stdout.write("\n")
         return 0
-    print(f"reference target, rect, {args.duration:g} s runs; {fig['cores']} cores, load average "
-          f"{fig['load_avg_1min']:.1f}; numba threads {fig['numba_threads']}; kernel load {fig['kernel_load_s']:.2f} s")
-    for key, label in (("per_run_loop", "one run at a time (plain Python)"), ("batched_n1", "batched, N = 1"),
-                       ("batched_n100", "batched, N = 100"), (f"batched_n{args.big_n}", f"batched, N = {args.big_n}"),
-                       ("campaign_1_worker", f"campaign, 1 worker ({fig['campaign_runs']} runs)"),
-                       ("campaign_2_workers", f"campaign, 2 workers ({fig['campaign_runs']} runs)")):
-        print(f"  {label:<40s} {fig[key]:>10,.0f} sim-s/wall-s")
+    print(f"reference target, rect, {args.duration:g} s runs; {fig['cores']} cores, numba threads "
+          f"{fig['numba_threads']}; campaigns of {fig['campaign_runs']} runs; load average (1 min) with each figure")
+    labels = list(LABELS)
+    labels.insert(5, (f"batched_n{args.big_n}", f"batched, N = {args.big_n}", "sim-s/wall-s"))
+    for key, label, unit in labels:
+        v = fig[key]
+        text = f"{v:>10.2f}" if unit == "s" else f"{v:>10,.0f}"
+        print(f"  {label:<42s} {text} {unit:<13s} load {fig['load_' + key]:.2f}")
+    for r in fig["rounds"]:
+        print(f"    round: {r['workers']} worker(s) {r['sim_s_per_wall_s']:>10,.0f} sim-s/wall-s in {r['wall_s']:.2f} s, "
+              f"load {r['load_avg_1min']:.2f}")
     return 0
 
 

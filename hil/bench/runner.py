@@ -134,16 +134,16 @@ def run_bench(config: BenchConfig) -> BenchResult:
 
         _step(cfg, "campaign throughput (reference target)")
         ct = campaign_throughput.measure(duration_s=5.0 if cfg.quick else 60.0, runs=20 if cfg.quick else 1000,
-                                         big_n=100 if cfg.quick else 1000)
-        how = (f"python -m hil.bench.campaign_throughput: rect runs of {ct['duration_s']:g} s, "
-               f"{ct['cores']} cores, numba {ct['numba_threads']} threads, load {ct['load_avg_1min']:.1f}")
-        for key, label in (("per_run_loop", "one run at a time (plain Python)"),
-                           ("batched_n1", "batched reference, N = 1"), ("batched_n100", "batched reference, N = 100"),
-                           (f"batched_n{100 if cfg.quick else 1000}", f"batched reference, N = {100 if cfg.quick else 1000}"),
-                           ("campaign_1_worker", "hil campaign, 1 worker"),
-                           ("campaign_2_workers", "hil campaign, 2 pinned workers")):
-            fig(f"campaign_{key}" if not key.startswith("campaign") else key, label, ct[key], "sim s / wall s", how,
-                15000.0 if key == "campaign_2_workers" else None, HIGHER, "campaign")
+                                         big_n=100 if cfg.quick else 1000, rounds=1 if cfg.quick else 2)
+        big = 100 if cfg.quick else 1000
+        for key, label, unit in campaign_throughput.LABELS[:5] + (
+                (f"batched_n{big}", f"batched reference, N = {big}", "sim-s/wall-s"),) + campaign_throughput.LABELS[5:]:
+            how = (f"python -m hil.bench.campaign_throughput: rect runs of {ct['duration_s']:g} s, campaigns of "
+                   f"{ct['campaign_runs']} runs, {ct['cores']} cores, numba {ct['numba_threads']} threads, "
+                   f"load {ct['load_' + key]:.2f}")
+            name = key if key.startswith(("campaign", "workers")) else f"campaign_{key}"
+            fig(name, label, ct[key], "s" if unit == "s" else "sim s / wall s", how,
+                15000.0 if key == "campaign_2_workers" else None, LOWER if unit == "s" else HIGHER, "campaign")
 
     _step(cfg, "MCAP write throughput")
     mcap = best_of(cfg.repeat, lambda: measure.mcap_write(cfg.mcap_messages), "mcap_write_msgs_per_s")

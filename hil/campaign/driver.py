@@ -114,8 +114,10 @@ def check_builds(runs: list) -> None:
 def run_campaign(spec: CampaignSpec, out: Path, kept: list, jobs: int = 1, dask: Optional[str] = None,
                  retry_errors: bool = False, progress: bool = True, checkpoint_s: float = 5.0,
                  record_dir: Optional[str] = None, batch: Optional[int] = None,
-                 stream=None, dask_timeout_s: float = 10.0) -> CampaignOutcome:
-    """Run every run of spec not already in kept (rows of an earlier, interrupted run), writing out as it goes."""
+                 stream=None, dask_timeout_s: float = 10.0, executor=None) -> CampaignOutcome:
+    """Run every run of spec not already in kept (rows of an earlier, interrupted run), writing out as it goes.
+    executor: one already started (a LocalExecutor kept across campaigns); the caller closes it. Otherwise one
+    is made from jobs and dask (its start-up counts in the wall time) and closed at the end."""
     runs: list[RunSpec] = spec.expand()
     by_id = {r["run_id"]: r for r in kept}
     if retry_errors:
@@ -125,13 +127,17 @@ def run_campaign(spec: CampaignSpec, out: Path, kept: list, jobs: int = 1, dask:
     for row in by_id.values():           # rows keep their place in this spec's order
         row["index"] = index_of.get(row["run_id"], row.get("index", 0))
     check_builds(todo)
+    if executor is not None:
+        jobs = getattr(executor, "jobs", jobs)
     tasks = make_tasks(todo, jobs, batch)
     for t in tasks:
         t.record_dir = record_dir
     prog = CampaignProgress(len(todo), stream=stream, enabled=progress)
     t0 = time.monotonic()
     last_write = t0
-    executor = make_executor(jobs, dask, dask_timeout_s) if tasks else None
+    owned = executor is None
+    if owned:
+        executor = make_executor(jobs, dask, dask_timeout_s) if tasks else None
     new_rows: list = []
     try:
         for _task, rows in (executor.map(tasks) if executor else ()):
@@ -150,7 +156,7 @@ def run_campaign(spec: CampaignSpec, out: Path, kept: list, jobs: int = 1, dask:
         raise
     prog.close()
     write_results(by_id.values(), out, spec.source)
-    if executor is not None:
+    if executor is not None and owned:
         executor.close()
     wall = time.monotonic() - t0
     failed = sum(1 for r in new_rows if r.get("status") != "ok")

@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Iterable, Iterator
 
 from ..errors import ConfigError
-from .runner import CampaignTask, _error_row, pin_worker, run_task
+from .runner import CampaignTask, _error_row, run_task, start_worker
 
 
 def available_cores() -> list[int]:
@@ -42,17 +43,40 @@ class InlineExecutor:
         pass
 
 
+def _ready() -> int:
+    return os.getpid()
+
+
 class LocalExecutor:
-    """N spawned worker processes, each pinned to its own core (os.sched_setaffinity) with numba on one thread."""
+    """N spawned worker processes, each pinned to its own core (os.sched_setaffinity) with numba on one thread,
+    started at once and warmed (imports, kernel load) in parallel; they stay up for every task of the campaign,
+    and for several campaigns when the caller passes the executor to run_campaign (it then closes it itself)."""
 
     name = "local"
 
-    def __init__(self, jobs: int):
+    def __init__(self, jobs: int, warm: bool = True):
         ctx = multiprocessing.get_context("spawn")     # no fork of a process that may hold numba threads
-        self.counter = ctx.Value("i", 0)
-        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=pin_worker,
-                                        initargs=(self.counter, available_cores()))
+        self.counter, self.ready = ctx.Value("i", 0), ctx.Value("i", 0)
+        self.t0 = time.monotonic()
+        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=start_worker,
+                                        initargs=(self.counter, self.ready, available_cores(), warm))
         self.jobs = jobs
+        self.startup_s: float | None = None
+        # each submit to a pool without an idle worker starts one: all start (and warm) now, in parallel
+        self._hello = [self.pool.submit(_ready) for _ in range(jobs)]
+
+    def wait_ready(self, timeout_s: float = 300.0) -> float:
+        """Block until every worker is started and warm; the seconds since the executor was made."""
+        while self.ready.value < self.jobs:
+            for fut in self._hello:
+                if fut.done() and fut.exception() is not None:     # a worker died starting (BrokenProcessPool)
+                    raise fut.exception()
+            if time.monotonic() - self.t0 > timeout_s:
+                raise TimeoutError(f"{self.jobs - self.ready.value} campaign worker(s) not ready after {timeout_s:g} s")
+            time.sleep(0.01)
+        if self.startup_s is None:
+            self.startup_s = time.monotonic() - self.t0
+        return self.startup_s
 
     def map(self, tasks: Iterable[CampaignTask]) -> Iterator[tuple[CampaignTask, list]]:
         pending = {}
@@ -141,7 +165,8 @@ def _where() -> tuple:
 
 
 def _pin_to(core: int) -> int:
-    """Pin the calling Dask worker process to one core, numba to one thread."""
+    """Pin the calling Dask worker process to one core, numba to one thread, and load the batched kernel (as
+    the local workers do at start: the first task does not pay for it)."""
     os.sched_setaffinity(0, {core})
     os.environ["NUMBA_NUM_THREADS"] = "1"
     try:
@@ -150,6 +175,9 @@ def _pin_to(core: int) -> int:
         numba.set_num_threads(1)
     except (ImportError, ValueError):
         pass
+    from plant.batch import warm_kernel
+
+    warm_kernel()
     return core
 
 

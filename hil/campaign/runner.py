@@ -210,9 +210,10 @@ def run_task(task: CampaignTask) -> list:
     return [rows[r.index] for r in task.runs]
 
 
-def pin_worker(counter, cores: list) -> None:
-    """Worker-process initializer: pin to its own core (round robin over the cores this process may use) and
-    keep numba to one thread, so N workers use N cores without contending."""
+def start_worker(counter, ready, cores: list, warm: bool = True) -> None:
+    """Worker-process initializer: pin to its own core (round robin over the cores this process may use), keep
+    numba to one thread (N workers use N cores without contending), then, with warm, import the loops and load
+    the batched kernel from numba's on-disk cache, so the first task does not pay for it; count it ready."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)     # Ctrl-C is the driver's: it keeps the rows, stops us
     with counter.get_lock():
         slot = counter.value
@@ -226,6 +227,13 @@ def pin_worker(counter, cores: list) -> None:
         numba.set_num_threads(1)
     except (ImportError, ValueError):
         pass
+    if warm:
+        from plant.batch import warm_kernel
+        import plant.sim  # noqa: F401 - the one-at-a-time loop (robot-profile runs)
+
+        warm_kernel()
+    with ready.get_lock():
+        ready.value += 1
 
 
 def sim_seconds(row: dict) -> float:

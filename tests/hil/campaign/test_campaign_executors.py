@@ -144,11 +144,12 @@ def test_interrupted_campaign_resumes_without_redoing_rows(tmp_path):
 def _affinity_and_threads(_):
     import numba
 
-    return sorted(os.sched_getaffinity(0)), numba.get_num_threads()
+    return sorted(os.sched_getaffinity(0)), numba.get_num_threads(), "plant.batch" in sys.modules, os.getpid()
 
 
-def test_local_workers_are_pinned_one_per_core():
-    """Each local worker process runs on its own core with numba on one thread."""
+def test_local_workers_are_pinned_one_per_core_and_started_warm():
+    """Each local worker process runs on its own core with numba on one thread; all are started and have the
+    batched kernel loaded before the first task is handed to them."""
     from concurrent.futures import wait as wait_all
 
     from hil.campaign.executors import LocalExecutor, available_cores
@@ -156,12 +157,34 @@ def test_local_workers_are_pinned_one_per_core():
     cores = available_cores()
     ex = LocalExecutor(2)
     try:
+        assert ex.wait_ready() > 0 and ex.ready.value == 2 and ex.counter.value == 2
         futs = [ex.pool.submit(_affinity_and_threads, i) for i in range(8)]
         wait_all(futs)
         seen = {tuple(f.result()[0]) for f in futs}
         assert all(len(s) == 1 and s[0] in cores for s in seen)
-        assert all(f.result()[1] == 1 for f in futs)
-        if len(cores) >= 2:
-            assert ex.counter.value == 2
+        assert all(f.result()[1] == 1 and f.result()[2] for f in futs)
+        assert len({f.result()[3] for f in futs}) <= 2
     finally:
         ex.close()
+
+
+def test_one_started_pool_serves_several_campaigns(tmp_path):
+    """A LocalExecutor passed to run_campaign stays up for the next campaign (no new worker starts), and its
+    tables equal those of this process."""
+    from hil.campaign.driver import run_campaign
+    from hil.campaign.executors import LocalExecutor
+    from hil.campaign.spec import CampaignSpec
+
+    spec = CampaignSpec(controller=["h2", "ah2"], uncertainty=[0.0, 0.2], duration_s=[2.0], seeds=[0, 1, 2])
+    inline = run_campaign(spec, tmp_path / "inline.parquet", [], jobs=1, progress=False)
+    ex = LocalExecutor(2)
+    try:
+        ex.wait_ready()
+        first = run_campaign(spec, tmp_path / "a.parquet", [], progress=False, executor=ex, batch=2)
+        second = run_campaign(spec, tmp_path / "b.parquet", [], progress=False, executor=ex, batch=3)
+        assert ex.counter.value == 2                      # the same two workers served both
+        assert first.ran == second.ran == 12 and first.failed == second.failed == 0
+    finally:
+        ex.close()
+    assert _rows(tmp_path / "a.parquet") == _rows(tmp_path / "b.parquet") == _rows(tmp_path / "inline.parquet")
+    assert inline.ran == 12

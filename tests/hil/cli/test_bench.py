@@ -227,7 +227,7 @@ def test_hot_rejects_a_negative_count(capsys):
 def test_campaign_throughput_keys(capsys, avr_elf, bridge_binary):
     """hil bench --campaign adds the campaign throughput as keys (figures printed, never a speed target here)."""
     figs = bench_json(capsys, "--campaign")            # figures are top-level keys
-    keys = ("campaign_per_run_loop", "campaign_batched_n1", "campaign_batched_n100",
-            "campaign_1_worker", "campaign_2_workers")
+    keys = ("campaign_per_run_loop", "campaign_per_run_loop_robot", "campaign_batched_n1", "campaign_batched_n100",
+            "workers_start_1", "workers_start_2", "campaign_1_worker", "campaign_2_workers", "campaign_2_workers_cold")
     for key in keys:
         assert figs[key] > 0, key
