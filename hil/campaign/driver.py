@@ -12,7 +12,7 @@ from typing import Optional
 from .executors import make_executor
 from .firmware import sha256_file
 from .results import write_results
-from .runner import CampaignTask, sim_seconds
+from .runner import CampaignTask, loop_of, sim_seconds
 from .spec import CampaignSpec, RunSpec
 
 MAX_BATCH = 64               # reference runs per task: enough to amortise a task's set-up, small enough to spread
@@ -63,21 +63,66 @@ def format_rate(rate: float) -> str:
     return f"{rate:,.0f}" if rate >= 100 else f"{rate:.3g}"
 
 
-class CampaignProgress:
-    """A progress line on stderr: a rewritten line on a terminal, a line every few seconds otherwise."""
+def expected_sim_s(runs: list) -> list:
+    """Simulated seconds each run will cover: its duration, or its scenario's whole trajectory (per profile)."""
+    from plant.world import World, WorldConfig
 
-    def __init__(self, total: int, stream=None, enabled: bool = True, every_s: float = 5.0):
+    lengths: dict = {}
+    out = []
+    for run in runs:
+        if run.duration_s is not None:
+            out.append(run.duration_s)
+            continue
+        key = (run.scenario, run.profile, run.rate_hz)
+        if key not in lengths:
+            world = World(WorldConfig(scenario=run.scenario, profile=run.profile, control_rate_hz=run.rate_hz,
+                                      physics_rate_hz=run.rate_hz * 2, sensor_noise=False))
+            lengths[key] = world.n_steps / run.rate_hz
+        out.append(lengths[key])
+    return out
+
+
+class CampaignProgress:
+    """A progress line on stderr (a rewritten line on a terminal, a line every few seconds otherwise): runs done
+    of total, failures, ETA, aggregate simulated seconds per wall second.
+
+    The ETA weighs what is left by its cost, not its count: a batched paper-profile run costs ~400 times less
+    wall time per simulated second than a robot-profile run on the one-at-a-time loop. Per loop kind, the
+    worker seconds per simulated second of the finished rows (their wall_s over their sim_s) price the pending
+    runs' expected simulated seconds; ETA = elapsed x priced remaining / worker seconds done (the ratio carries
+    the parallelism). A kind with no finished row yet is priced at the dearest kind seen."""
+
+    def __init__(self, total: int, stream=None, enabled: bool = True, every_s: float = 5.0, pending=None,
+                 clock=time.monotonic):
         self.total, self.stream, self.enabled = total, stream or sys.stderr, enabled
         self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.t0 = time.monotonic()
+        self.clock = clock
+        self.t0 = clock()
         self.every_s, self._last = every_s, -math.inf
         self.done = self.failed = 0
         self.sim_s = 0.0
+        self.pending: dict = {}           # run_id -> (loop kind, expected sim-s) of runs not finished
+        self.kind_wall: dict = {}         # loop kind -> worker seconds of finished rows
+        self.kind_sim: dict = {}          # loop kind -> simulated seconds of finished ok rows
+        for run_id, kind, sim in (pending or ()):
+            self.pending[run_id] = (kind, sim)
+
+    def eta_s(self) -> float:
+        """Seconds left (NaN before anything finished)."""
+        work_done = sum(self.kind_wall.values())
+        if not self.done or work_done <= 0.0:
+            return math.nan if self.done < self.total else 0.0
+        if not self.pending:            # no cost model given: by count
+            return (self.total - self.done) * (self.clock() - self.t0) / self.done
+        price = {k: self.kind_wall[k] / self.kind_sim[k] for k in self.kind_sim if self.kind_sim[k] > 0}
+        dearest = max(price.values(), default=0.0)
+        left = sum(sim * price.get(kind, dearest) for kind, sim in self.pending.values())
+        return (self.clock() - self.t0) * left / work_done
 
     def line(self) -> str:
-        wall = time.monotonic() - self.t0
+        wall = self.clock() - self.t0
         rate = self.sim_s / wall if wall > 0 else 0.0
-        eta = (self.total - self.done) * wall / self.done if self.done else math.nan
+        eta = self.eta_s()
         eta_text = f"{eta:.0f} s" if math.isfinite(eta) else "?"
         return (f"campaign: {self.done}/{self.total} runs, {self.failed} failed, ETA {eta_text}, "
                 f"{format_rate(rate)} sim-s/wall-s")
@@ -86,9 +131,15 @@ class CampaignProgress:
         self.done += len(rows)
         self.failed += sum(1 for r in rows if r.get("status") != "ok")
         self.sim_s += sum(sim_seconds(r) for r in rows)
+        for r in rows:
+            kind, _ = self.pending.pop(r.get("run_id"), (r.get("loop") or "batch", 0.0))
+            wall = r.get("wall_s")
+            self.kind_wall[kind] = self.kind_wall.get(kind, 0.0) + (float(wall) if isinstance(wall, (int, float))
+                                                                    and math.isfinite(wall) else 0.0)
+            self.kind_sim[kind] = self.kind_sim.get(kind, 0.0) + sim_seconds(r)
         if not self.enabled:
             return
-        now = time.monotonic()
+        now = self.clock()
         if self.tty:
             self.stream.write("\r" + self.line())
         elif now - self._last >= self.every_s or self.done == self.total:
@@ -132,7 +183,8 @@ def run_campaign(spec: CampaignSpec, out: Path, kept: list, jobs: int = 1, dask:
     tasks = make_tasks(todo, jobs, batch)
     for t in tasks:
         t.record_dir = record_dir
-    prog = CampaignProgress(len(todo), stream=stream, enabled=progress)
+    pending = zip((r.run_id for r in todo), (loop_of(r) for r in todo), expected_sim_s(todo)) if progress else ()
+    prog = CampaignProgress(len(todo), stream=stream, enabled=progress, pending=pending)
     t0 = time.monotonic()
     last_write = t0
     owned = executor is None

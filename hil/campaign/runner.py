@@ -101,6 +101,14 @@ def _reference_jobs(run: RunSpec, params_by_set: dict):
     return cfg, params_by_set[run.params]
 
 
+def loop_of(run: RunSpec) -> str:
+    """Which loop runs it: `batch` (the paper profile's reference runs), `per_run` (the robot profile's, which
+    the kernel does not model) or `session` (sim and host)."""
+    if run.target != "reference":
+        return "session"
+    return "per_run" if run.profile == "robot" else "batch"
+
+
 def check_profile(run: RunSpec) -> None:
     """A robot-profile run uses the plant/robot.toml it was expanded with (same sha256 on this worker)."""
     if run.profile != "robot":
@@ -145,9 +153,9 @@ def _run_reference(runs: list) -> list:
 
     rows: dict = {}
     jobs, ok_runs, params_by_set = [], [], {}
-    _run_per_run([r for r in runs if r.profile == "robot"], rows, params_by_set)
+    _run_per_run([r for r in runs if loop_of(r) == "per_run"], rows, params_by_set)
     for run in runs:
-        if run.profile == "robot":
+        if loop_of(run) == "per_run":
             continue
         try:
             jobs.append(_reference_jobs(run, params_by_set))

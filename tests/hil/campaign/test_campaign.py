@@ -257,3 +257,45 @@ def test_profile_axis_runs_robot_runs_one_at_a_time_and_says_so(tmp_path):
     # the two profiles are different plants: the same seed does not give the same error
     assert {r["rms_position_error_m"] for r in robot}.isdisjoint({r["rms_position_error_m"] for r in paper})
     assert json.loads(robot[0]["config"])["controller_params"]["LAM_PROJECT"] == 1
+
+
+def test_progress_counts_failures_rate_and_prices_the_eta_by_cost():
+    """runs done of total, failures, sim-s per wall-s, and an ETA that weighs what is left by its loop's cost:
+    after 10 cheap batched runs and 1 dear per-run one, 9 dear ones left take about 9 of the dear one's time."""
+    import io
+
+    from hil.campaign.driver import CampaignProgress
+
+    now = [100.0]
+    pending = [(f"b{i}", "batch", 60.0) for i in range(10)] + [(f"r{i}", "per_run", 60.0) for i in range(10)]
+    out = io.StringIO()
+    prog = CampaignProgress(20, stream=out, every_s=0.0, pending=pending, clock=lambda: now[0])
+    assert prog.line() == "campaign: 0/20 runs, 0 failed, ETA ?, 0 sim-s/wall-s"
+    now[0] += 1.0                         # 10 batched runs of 60 s in 1 s of one worker (0.1 s each)
+    prog.update([{"run_id": f"b{i}", "status": "ok", "sim_s": 60.0, "wall_s": 0.1, "loop": "batch"} for i in range(10)])
+    # nothing priced for per_run yet: the dearest kind seen (batch) prices it: 10 x 60 s x (1/600) s / 1 s done
+    assert prog.eta_s() == pytest.approx(1.0 * 1.0 / 1.0)
+    now[0] += 3.0                         # one robot-profile run: 60 sim-s in 3 s
+    prog.update([{"run_id": "r0", "status": "ok", "sim_s": 60.0, "wall_s": 3.0, "loop": "per_run"}])
+    # left: 9 per_run runs at 3 s each = 27 worker-s; done 4 worker-s in 4 s: ETA 27 s (a count would say 36 s)
+    assert prog.eta_s() == pytest.approx(27.0)
+    now[0] += 1.0
+    prog.update([{"run_id": "r1", "status": "error", "error": "x", "wall_s": 1.0, "loop": "per_run"}])
+    line = prog.line()
+    assert line.startswith("campaign: 12/20 runs, 1 failed, ETA ") and line.endswith(f"{660 / 5:.3g} sim-s/wall-s")
+    assert out.getvalue().count("\n") == 3 and "campaign: 11/20 runs, 0 failed, ETA 27 s, 165 sim-s/wall-s" in out.getvalue()
+
+
+def test_progress_on_stderr_of_a_real_campaign(tmp_path, capsys):
+    """The progress line of a campaign with both loops ends with every run counted and its aggregate rate."""
+    rc = main(["campaign", "run", "--out", str(tmp_path / "p.parquet"), "--profile", "paper,robot", "--duration", "1",
+               "--seeds", "0..1", "--controller", "h2,ah2", "--uncertainty", "0.2", "--jobs", "1", "--json"])
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    outcome, err = json.loads(cap.out), cap.err
+    assert outcome["ran"] == 8
+    last = [line for line in err.splitlines() if line.startswith("campaign: ")][-1]
+    rate = outcome["sim_s"] / outcome["wall_s"]
+    assert outcome["sim_s"] == 8.0 and last.startswith("campaign: 8/8 runs, 0 failed, ETA 0 s, ")
+    shown = float(last.split(", ")[-1].split()[0].replace(",", ""))
+    assert 0.5 * rate < shown < 2.0 * rate        # the driver's clock starts a moment before the outcome's
