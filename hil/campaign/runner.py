@@ -179,6 +179,15 @@ def _run_reference(runs: list) -> list:
     return [rows[r.index] for r in runs]
 
 
+def recording_path(folder: Path, run_id: str) -> Path:
+    """RUN_ID.mcap in folder, or RUN_ID.N.mcap when a run is run again (--retry-errors): a recording is never
+    replaced (the session's output handling refuses an existing file)."""
+    path, n = folder / f"{run_id}.mcap", 1
+    while path.exists():
+        path, n = folder / f"{run_id}.{n}.mcap", n + 1
+    return path
+
+
 def _run_session(run: RunSpec, blobs: dict, record_dir: Optional[str]) -> dict:
     """One emulated session (sim: the ELF under simavr; host: the host build), its SessionResult.flat()."""
     from ..session import Session, SessionConfig
@@ -191,7 +200,7 @@ def _run_session(run: RunSpec, blobs: dict, record_dir: Optional[str]) -> dict:
         check_profile(run)
         name, data = blobs[run.firmware_sha256]
         path = materialize(name, data, run.firmware_sha256)
-        record = Path(record_dir) / f"{run.run_id}.mcap" if record_dir else None
+        record = recording_path(Path(record_dir), run.run_id) if record_dir else None
         cfg = SessionConfig(target=run.target, scenario=run.scenario, controller=run.controller,
                             uncertainty=run.uncertainty, variation=run.variation, rate_hz=run.rate_hz,
                             duration_s=run.duration_s, seed=run.seed, params=dict(run.params), record=record,
@@ -202,7 +211,7 @@ def _run_session(run: RunSpec, blobs: dict, record_dir: Optional[str]) -> dict:
         return _error_row(run, exc, time.perf_counter() - t0)
     row = base_row(run)
     row.update(status="ok" if result.ok else "error", error="" if result.ok else "session reported failure",
-               loop="session")
+               loop="session", recording=record.name if record is not None and record.exists() else "")
     row.update(_figures(result.flat()))
     row["config"] = json.dumps(result.config, sort_keys=True, default=str)
     return row

@@ -299,3 +299,41 @@ def test_progress_on_stderr_of_a_real_campaign(tmp_path, capsys):
     assert outcome["sim_s"] == 8.0 and last.startswith("campaign: 8/8 runs, 0 failed, ETA 0 s, ")
     shown = float(last.split(", ")[-1].split()[0].replace(",", ""))
     assert 0.5 * rate < shown < 2.0 * rate        # the driver's clock starts a moment before the outcome's
+
+
+def test_host_and_sim_campaign_records_one_mcap_per_run(tmp_path, host_binary, avr_elf, bridge_binary):
+    """A tiny campaign on the host build (over a pty) and on the AVR build under simavr, both plant profiles:
+    a row per run from its session, and its MCAP in the folder, read back with the mcap library's reader:
+    100 HIL_ACTUATOR in 1 s at 100 Hz, the session metadata naming the run's configuration and build."""
+    from mcap.reader import make_reader
+
+    from hil.campaign.firmware import sha256_file
+
+    rec = tmp_path / "mcap"
+    rc = main(["campaign", "run", "--out", str(tmp_path / "s.parquet"), "--target", "host,sim", "--controller", "h2,ah2",
+               "--profile", "paper,robot", "--duration", "1", "--seeds", "3", "--record-dir", str(rec), "--jobs", "1",
+               "--quiet"])
+    rows = read_results(tmp_path / "s.parquet")[0]
+    assert rc == 0, [r["error"] for r in rows]
+    assert len(rows) == 8 and {(r["target"], r["profile"]) for r in rows} == {
+        (t, p) for t in ("host", "sim") for p in ("paper", "robot")}
+    sha = {"host": sha256_file(host_binary), "sim": sha256_file(avr_elf)}
+    assert sorted(p.name for p in rec.iterdir()) == sorted(f"{r['run_id']}.mcap" for r in rows)
+    for row in rows:
+        assert row["status"] == "ok" and row["loop"] == "session" and row["sim_s"] == pytest.approx(1.0)
+        assert row["firmware_sha256"] == sha[row["target"]] and row["recording"] == f"{row['run_id']}.mcap"
+        with open(rec / row["recording"], "rb") as fh:
+            reader = make_reader(fh)
+            meta = {m.name: m.metadata for m in reader.iter_metadata()}["hil.session"]
+            actuators = sum(1 for _ in reader.iter_messages(topics=["/mavlink/rx/HIL_ACTUATOR"]))
+        assert actuators == 100
+        assert (meta["target"], meta["controller"], meta["profile"], meta["seed"]) == (
+            row["target"], row["controller"], row["profile"], "3")
+        assert meta["firmware_sha256"] == row["firmware_sha256"]
+    # the robot profile is a different plant in the loop too: same seed, same controller, another error
+    err = {(r["target"], r["profile"], r["controller"]): r["rms_position_error_m"] for r in rows}
+    assert err[("host", "paper", "ah2")] != err[("host", "robot", "ah2")]
+    # a run run again (--retry-errors) records beside, never over, its earlier recording
+    from hil.campaign.runner import recording_path
+
+    assert recording_path(rec, rows[0]["run_id"]).name == f"{rows[0]['run_id']}.1.mcap"
