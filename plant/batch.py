@@ -22,6 +22,7 @@ from .sim import controller_params_for
 from .world import CHASSIS_HALF
 from .world import World, WorldConfig
 from .dynamics import plant_coeffs
+from .batch_scope import MODELLED_AT, outside_scope
 from . import batch_arena as A
 from . import batch_kernel as K
 
@@ -43,6 +44,9 @@ def run_batch(jobs: Sequence[tuple[WorldConfig, ControllerParams]], chunk_steps:
     groups: dict = {}
     for idx, (cfg, cparams) in enumerate(jobs):
         params = controller_params_for(cfg, cparams)
+        why = outside_scope(cfg.profile, {n: getattr(params, n) for n in MODELLED_AT})
+        if why is not None:      # fail closed: a result the kernel does not model would be silently wrong
+            raise ValueError(f"plant.batch cannot run job {idx}: {why}; use plant.sim.run_closed_loop")
         world = World(cfg, params.constants)
         key = (cfg.scenario, repr(sorted(cfg.scenario_overrides.items())), cfg.control_rate_hz, cfg.physics_rate_hz,
                world.n_steps, world.sensor_config.ping_rate_hz, params.CTRL_RATE, params.LINK_LOSS_N)

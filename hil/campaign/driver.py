@@ -39,7 +39,7 @@ def make_tasks(runs: list, jobs: int, batch: Optional[int] = None) -> list:
     blobs: dict = {}
     tasks, groups = [], {}
     for run in runs:
-        if run.target == "reference" and run.profile != "robot":
+        if loop_of(run) == "batch":
             groups.setdefault((run.scenario, run.duration_s, run.rate_hz), []).append(run)
         elif run.target == "reference":
             tasks.append([run])

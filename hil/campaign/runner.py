@@ -102,11 +102,13 @@ def _reference_jobs(run: RunSpec, params_by_set: dict):
 
 
 def loop_of(run: RunSpec) -> str:
-    """Which loop runs it: `batch` (the paper profile's reference runs), `per_run` (the robot profile's, which
-    the kernel does not model) or `session` (sim and host)."""
+    """Which loop runs it: `batch` (reference runs the kernel models: the paper profile), `per_run` (the others:
+    the robot profile, or a parameter such as LAM_PROJECT=1 whose stage the kernel lacks) or `session` (sim, host)."""
+    from plant.batch_scope import outside_scope
+
     if run.target != "reference":
         return "session"
-    return "per_run" if run.profile == "robot" else "batch"
+    return "batch" if outside_scope(run.profile, dict(run.params)) is None else "per_run"
 
 
 def check_profile(run: RunSpec) -> None:

@@ -72,3 +72,13 @@ def test_batch_size_does_not_change_a_run(n):
     alone = run_batch([(cfg, CP)]).metrics[0]
     mixed = run_batch(others + [(cfg, CP)]).metrics[-1]
     assert {k: alone[k] for k in COMPARED} == {k: mixed[k] for k in COMPARED}
+
+
+def test_configurations_outside_the_kernel_are_refused():
+    """The kernel models the paper profile without the projection: a robot-profile job or LAM_PROJECT=1 is an
+    error naming why, not a silently different result (campaigns run those one at a time)."""
+    cp = ControllerParams.from_toml()
+    with pytest.raises(ValueError, match="profile robot"):
+        run_batch([(WorldConfig(duration_s=0.1), cp), (WorldConfig(duration_s=0.1, profile="robot"), cp)])
+    with pytest.raises(ValueError, match="LAM_PROJECT=1"):
+        run_batch([(WorldConfig(duration_s=0.1), cp.replace(LAM_PROJECT=1))])

@@ -337,3 +337,20 @@ def test_host_and_sim_campaign_records_one_mcap_per_run(tmp_path, host_binary, a
     from hil.campaign.runner import recording_path
 
     assert recording_path(rec, rows[0]["run_id"]).name == f"{rows[0]['run_id']}.1.mcap"
+
+
+def test_a_parameter_the_kernel_does_not_model_takes_the_per_run_loop(tmp_path):
+    """LAM_PROJECT=1 on the paper profile: the kernel lacks the projection, so the row comes from plant.sim's
+    loop (and says so), equal to it; LAM_PROJECT=0 stays batched."""
+    from plant.params import ControllerParams
+    from plant.sim import run_closed_loop
+    from plant.world import WorldConfig
+
+    rc = main(["campaign", "run", "--out", str(tmp_path / "l.parquet"), "--controller", "ah2", "--uncertainty", "0.5",
+               "--param", "LAM_PROJECT=0,1", "--duration", "2", "--seeds", "0", "--jobs", "1", "--quiet"])
+    rows = read_results(tmp_path / "l.parquet")[0]
+    assert rc == 0 and {(r["param_LAM_PROJECT"], r["loop"]) for r in rows} == {(0.0, "batch"), (1.0, "per_run")}
+    r = next(x for x in rows if x["param_LAM_PROJECT"] == 1.0)
+    want = run_closed_loop(WorldConfig(controller="ah2", uncertainty=0.5, seed=0, duration_s=2.0),
+                           ControllerParams.from_toml(LAM_PROJECT=1)).metrics
+    assert r["rms_position_error_m"] == want["rms_position_error_m"]
