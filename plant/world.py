@@ -66,12 +66,33 @@ class WorldConfig:
             raise ConfigError(f"duration_s={self.duration_s!r} must be > 0 or None (the trajectory's length)")
 
 
-def profile_params(profile: str, robot_toml: Optional[str] = None) -> dict:
-    """Controller parameters a profile sets on the board: the robot's encoder counts and Lambda_hat's
-    projection onto physical bounds (anti-windup); none for the paper profile (its results stay as they were)."""
+def profile_params(profile: str, robot_toml: Optional[str] = None, scenario: Optional[str] = None) -> dict:
+    """Controller parameters a profile sets on the board: params.toml's [profiles.NAME] table (the robot's
+    anti-windup and sensor fusion), the robot's encoder counts and, for a scenario with walls, the walls the
+    estimator ranges against; none for the paper profile (its results stay as they were)."""
     if profile != "robot":
         return {}
-    return {"ENC_CPR": profile_models(profile, robot_toml).cpr, "LAM_PROJECT": 1}
+    prof = profile_models(profile, robot_toml)
+    # the rangers' distances corrected to the air's speed of sound (the AHRS reports its temperature)
+    out = {"ENC_CPR": prof.cpr, "RANGE_SCALE": prof.ranger.sound_speed / prof.ranger.assumed_speed,
+           **param_table().profile_values(profile)}
+    arena = make_scenario(scenario).arena if scenario is not None else None
+    if arena is not None:
+        out.update(ARENA_XMIN=arena[0], ARENA_YMIN=arena[1], ARENA_XMAX=arena[2], ARENA_YMAX=arena[3])
+    else:
+        out["WALL_GAIN"] = 0.0            # no known walls: the correction stays off
+    return out
+
+
+def profile_scenario(config: WorldConfig, prof=None) -> Scenario:
+    """The scenario as this profile runs it: the robot profile caps its speeds at what the robot can follow
+    (plant/robot.toml [trajectory]); an explicit scenario override (e.g. --cruise) wins."""
+    base = make_scenario(config.scenario, **config.scenario_overrides)
+    if config.profile != "robot":
+        return base
+    prof = prof if prof is not None else profile_models(config.profile, config.robot_toml)
+    caps = {k: min(getattr(base, k), v) for k, v in prof.trajectory.caps().items() if k not in config.scenario_overrides}
+    return make_scenario(config.scenario, **{**config.scenario_overrides, **caps})
 
 
 def effective_cpr(config: WorldConfig) -> float:
@@ -88,7 +109,7 @@ class World:
         self.constants = constants or HilConstants.from_toml()
         self.profile = profile_models(config.profile, config.robot_toml)       # None for paper
         self.cpr = self.profile.cpr if self.profile is not None else config.cpr
-        self.scenario: Scenario = make_scenario(config.scenario, **config.scenario_overrides)
+        self.scenario: Scenario = profile_scenario(config, self.profile)
         self.trajectory = self.scenario.trajectory()
         self.dt = 1.0 / config.control_rate_hz
         self.n_sub = int(round(config.physics_rate_hz / config.control_rate_hz))
