@@ -44,7 +44,7 @@ def run_batch(jobs: Sequence[tuple[WorldConfig, ControllerParams]], chunk_steps:
     groups: dict = {}
     for idx, (cfg, cparams) in enumerate(jobs):
         params = controller_params_for(cfg, cparams)
-        why = outside_scope(cfg.profile, {n: getattr(params, n) for n in MODELLED_AT})
+        why = outside_scope(cfg.profile, {n: params.as_dict()[n] for n in MODELLED_AT})
         if why is not None:      # fail closed: a result the kernel does not model would be silently wrong
             raise ValueError(f"plant.batch cannot run job {idx}: {why}; use plant.sim.run_closed_loop")
         world = World(cfg, params.constants)

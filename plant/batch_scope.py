@@ -7,7 +7,10 @@ from __future__ import annotations
 from typing import Mapping, Optional
 
 # parameters the kernel transcribes only at these values (their stages are not in the kernel)
-MODELLED_AT = {"LAM_PROJECT": 0.0}       # Lambda_hat's projection onto physical bounds (anti-windup)
+MODELLED_AT = {"LAM_PROJECT": 0.0,       # Lambda_hat's projection onto physical bounds (anti-windup)
+               "HEAD_TAU": 0.0,          # the estimator's heading filter (gyro + AHRS heading), off
+               "HEAD_LATENCY": 0.0,      # its latency compensation, off
+               "WALL_GAIN": 0.0}         # the estimator's correction from the rangers against known walls, off
 
 
 def outside_scope(profile: str, params: Mapping[str, float]) -> Optional[str]:

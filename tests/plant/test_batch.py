@@ -82,3 +82,6 @@ def test_configurations_outside_the_kernel_are_refused():
         run_batch([(WorldConfig(duration_s=0.1), cp), (WorldConfig(duration_s=0.1, profile="robot"), cp)])
     with pytest.raises(ValueError, match="LAM_PROJECT=1"):
         run_batch([(WorldConfig(duration_s=0.1), cp.replace(LAM_PROJECT=1))])
+    for name in ("HEAD_TAU", "WALL_GAIN"):           # the estimator's fusion stages are not in the kernel either
+        with pytest.raises(ValueError, match=name):
+            run_batch([(WorldConfig(duration_s=0.1), cp.replace(**{name: 0.5}))])
