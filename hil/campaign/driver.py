@@ -162,8 +162,22 @@ def check_builds(runs: list) -> None:
             raise ConfigError(f"firmware {path} changed since the campaign was expanded", "start the campaign again")
 
 
+def check_revisions(kept) -> None:
+    """Kept rows (a resume) come from this checkout's revision: a run's id does not cover the code, so rows of
+    another revision would be mixed in silently. ConfigError naming both, unless the caller allows it."""
+    from ..errors import ConfigError
+    from .runner import _git_revision
+
+    now = _git_revision()
+    other = sorted({str(r.get("git_revision")) for r in kept} - {now})
+    if other:
+        raise ConfigError(f"the results to resume come from revision {', '.join(other)}; this checkout is {now}",
+                          "resume from that revision, start again with --overwrite, or add --mixed-revisions")
+
+
 def run_campaign(spec: CampaignSpec, out: Path, kept: list, jobs: int = 1, dask: Optional[str] = None,
                  retry_errors: bool = False, progress: bool = True, checkpoint_s: float = 5.0,
+                 mixed_revisions: bool = False,
                  record_dir: Optional[str] = None, batch: Optional[int] = None,
                  stream=None, dask_timeout_s: float = 10.0, executor=None) -> CampaignOutcome:
     """Run every run of spec not already in kept (rows of an earlier, interrupted run), writing out as it goes.
@@ -173,6 +187,8 @@ def run_campaign(spec: CampaignSpec, out: Path, kept: list, jobs: int = 1, dask:
     by_id = {r["run_id"]: r for r in kept}
     if retry_errors:
         by_id = {k: r for k, r in by_id.items() if r.get("status") == "ok"}
+    if not mixed_revisions:
+        check_revisions(by_id.values())
     todo = [r for r in runs if r.run_id not in by_id]
     index_of = {r.run_id: r.index for r in runs}
     for row in by_id.values():           # rows keep their place in this spec's order

@@ -30,6 +30,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="how long to try to reach the Dask scheduler (default 10)")
     r.add_argument("--resume", action="store_true", help="keep the rows already in RESULTS, run only the others")
     r.add_argument("--retry-errors", action="store_true", help="with --resume: run the failed rows again")
+    r.add_argument("--mixed-revisions", action="store_true",
+                   help="with --resume: keep rows made at another git revision (refused by default)")
     r.add_argument("--overwrite", action="store_true", help="replace an existing RESULTS")
     r.add_argument("--record-dir", type=Path, default=None, help="sim/host runs: one MCAP per run into this folder")
     r.add_argument("--batch", type=int, default=None, help="reference runs per task (default: from the size)")
@@ -152,6 +154,7 @@ def _run(args) -> int:
     if args.record_dir is not None:
         args.record_dir.mkdir(parents=True, exist_ok=True)
     outcome = run_campaign(spec, args.out, kept, jobs=jobs, dask=args.dask, retry_errors=args.retry_errors,
+                           mixed_revisions=args.mixed_revisions,
                            progress=not args.quiet, record_dir=str(args.record_dir) if args.record_dir else None,
                            batch=args.batch, checkpoint_s=args.checkpoint,
                            dask_timeout_s=args.dask_timeout)

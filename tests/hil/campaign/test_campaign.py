@@ -139,6 +139,18 @@ def test_resume_runs_only_the_missing_rows(tmp_path, capsys):
     drop = lambda r: {k: v for k, v in r.items() if k != "index"}     # index: the place in the new grid
     assert all(drop(rows[k]) == drop(v) for k, v in first.items())   # kept rows untouched, wall time included
     assert sorted(r["index"] for r in rows.values()) == list(range(16))
+    # rows of another revision are not mixed in silently (a run's id does not cover the code)
+    from hil.campaign.results import write_results
+
+    write_results([{**r, "git_revision": "0123456789ab"} if r["seed"] == 0 else r for r in rows.values()],
+                  tmp_path / "r.parquet")
+    before = (tmp_path / "r.parquet").read_bytes()
+    assert _campaign(tmp_path, "--seeds", "0..4", "--resume") == 2
+    err = capsys.readouterr().err
+    assert "come from revision 0123456789ab; this checkout is" in err and "--mixed-revisions" in err
+    assert (tmp_path / "r.parquet").read_bytes() == before
+    assert _campaign(tmp_path, "--seeds", "0..4", "--resume", "--mixed-revisions") == 0
+    assert len(read_results(tmp_path / "r.parquet")[0]) == 20
 
 
 def test_csv_results_and_report_with_a_spec(tmp_path, capsys):
