@@ -59,6 +59,14 @@ def _key_text(v) -> str:
     return str(v)
 
 
+def advantage(lo: float, hi: float) -> str:
+    """Where AH2's advantage holds (the whole 95 % interval of AH2/H2 below 1: `yes`), is reversed (above 1:
+    `no, H2`) or is not shown (the interval holds 1: `no difference`); `?` without an interval."""
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return "?"
+    return "yes" if hi < 1.0 else "no, H2" if lo > 1.0 else "no difference"
+
+
 def tables(rep: Report) -> list[tuple[str, list, list]]:
     """(title, header, rows of text) for each table of the report."""
     out = []
@@ -74,9 +82,9 @@ def tables(rep: Report) -> list[tuple[str, list, list]]:
             continue
         f, label = rep.scale(m)
         other = [a for a in (rep.shown if "controller" in rep.shown else rep.shown + ["controller"]) if a != "controller"]
-        head = other + ["seeds", "H2 mean", "AH2 mean", "AH2/H2", "95 % CI", "Wilcoxon p"]
+        head = other + ["seeds", "H2 mean", "AH2 mean", "AH2/H2", "95 % CI", "Wilcoxon p", "AH2 better?"]
         body = [[_key_text(k) for k in p.key] + [str(p.n), _fmt(f * p.mean_b), _fmt(f * p.mean_a), _fmt(p.ratio),
-                                                  f"[{_fmt(p.lo)}, {_fmt(p.hi)}]", _fmt(p.p)]
+                                                  f"[{_fmt(p.lo)}, {_fmt(p.hi)}]", _fmt(p.p), advantage(p.lo, p.hi)]
                 for p in rep.pairs[m]]
         out.append((f"{label}: AH2 / H2, paired by seed", head, body))
     return out

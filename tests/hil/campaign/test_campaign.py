@@ -220,6 +220,11 @@ def test_statistics_of_known_samples():
     assert p.p == pytest.approx(wilcoxon(ah2, h2).pvalue)
     same = pair[(0.0,)]                 # a constant ratio: the interval is the point
     assert (same.ratio, same.lo, same.hi) == (0.5, 0.5, 0.5)
+    from hil.campaign.report import advantage, tables
+
+    paired = [t for t in tables(rep) if "paired" in t[0]][0]
+    assert paired[1][-1] == "AH2 better?" and [row[-1] for row in paired[2]] == ["yes", "yes"]
+    assert (advantage(0.9, 1.1), advantage(1.01, 1.2), advantage(0.5, 0.99)) == ("no difference", "no, H2", "yes")
     g = evaluate_gates(rep, [Gate("rms_position_error_m", below=0.4, ratio="ah2/h2", where={"uncertainty": 0.2}),
                              Gate("rms_position_error_m", below=0.4, ratio="ah2/h2"),
                              Gate("rms_position_error_m", below=7.0, stat="max"),
