@@ -13,11 +13,13 @@ from plant.scenarios import NAMES
 from plant.uncertainty import VARIATIONS
 from plant.world import WorldConfig
 
+# the true errors (true - desired) and the estimate's (estimate - desired: what the controller believes;
+# estimate - true: odometry), for either profile
 JSON_KEYS = ("rms_position_error_m", "max_position_error_m", "rms_heading_error_deg", "energy_tau2",
-             "final_position_error_m", "boundary_contacts", "sim_s", "wall_s")
-# printed in addition for --profile robot (the paper profile's output stays as it was)
-ROBOT_JSON_KEYS = ("profile", "rms_est_error_m", "rms_odometry_error_m", "final_odometry_error_m",
-                   "rms_est_heading_error_deg", "heading_drift_deg", "saturation_s", "current_limit_s", "driver_peak_w", "slip_time_s",
+             "final_position_error_m", "boundary_contacts", "sim_s", "wall_s", "rms_est_error_m",
+             "rms_odometry_error_m", "final_odometry_error_m", "rms_est_heading_error_deg")
+# printed in addition for --profile robot
+ROBOT_JSON_KEYS = ("profile", "heading_drift_deg", "saturation_s", "current_limit_s", "driver_peak_w", "slip_time_s",
                    "slip_m", "electrical_energy_j", "battery_v_final", "battery_soc_used", "encoder_edges_lost",
                    "ranger_timeouts", "lambda_hat_final", "lambda_hat_peak", "lambda_true_final")
 
@@ -49,7 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", metavar="DIR", default=None, help="write the comparison figures (PNG) to DIR")
     parser.add_argument("--table", action="store_true",
                         help="print the profile's results table (markdown): every scenario, H2 and AH2, uncertainty "
-                             "0 and 20 %%, whole trajectories (other run options are ignored but --seed, --robot-toml)")
+                             "0 and 20 %%, whole trajectories (other run options are ignored but --seed, --robot-toml, --duration)")
     parser.add_argument("--jobs", type=int, default=1, metavar="N", help="with --table: runs in parallel (default 1)")
 
 
@@ -83,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
             return 2
         from .sim_table import table
         try:
-            print(table(args.profile, args.seed, args.robot_toml, args.jobs))
+            print(table(args.profile, args.seed, args.robot_toml, args.jobs, duration_s=args.duration))
         except PlantError as exc:
             print(f"hil sim: error: {exc}", file=sys.stderr)
             return 2
