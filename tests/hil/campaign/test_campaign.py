@@ -27,7 +27,7 @@ def test_seed_ranges_and_bad_specs_are_refused():
             parse_seeds(bad)
     for data in ({"campaign": {"scenaro": ["rect"]}},             # a typo is an error, not a default
                  {"campaign": {"scenario": ["moon"]}},
-                 {"campaign": {"profile": ["realistic"]}},        # the axis exists; the plant has one profile
+                 {"campaign": {"profile": ["realistic"]}},        # paper and robot only
                  {"campaign": {"uncertainty": [1.5]}},
                  {"campaign": {"params": {"NO_SUCH_PARAM": [1.0]}}},
                  {"campaign": {}, "gate": [{"metric": "rms_position_error_m"}]},
@@ -139,6 +139,18 @@ def test_resume_runs_only_the_missing_rows(tmp_path, capsys):
     drop = lambda r: {k: v for k, v in r.items() if k != "index"}     # index: the place in the new grid
     assert all(drop(rows[k]) == drop(v) for k, v in first.items())   # kept rows untouched, wall time included
     assert sorted(r["index"] for r in rows.values()) == list(range(16))
+    # rows of another revision are not mixed in silently (a run's id does not cover the code)
+    from hil.campaign.results import write_results
+
+    write_results([{**r, "git_revision": "0123456789ab"} if r["seed"] == 0 else r for r in rows.values()],
+                  tmp_path / "r.parquet")
+    before = (tmp_path / "r.parquet").read_bytes()
+    assert _campaign(tmp_path, "--seeds", "0..4", "--resume") == 2
+    err = capsys.readouterr().err
+    assert "come from revision 0123456789ab; this checkout is" in err and "--mixed-revisions" in err
+    assert (tmp_path / "r.parquet").read_bytes() == before
+    assert _campaign(tmp_path, "--seeds", "0..4", "--resume", "--mixed-revisions") == 0
+    assert len(read_results(tmp_path / "r.parquet")[0]) == 20
 
 
 def test_csv_results_and_report_with_a_spec(tmp_path, capsys):
@@ -208,6 +220,11 @@ def test_statistics_of_known_samples():
     assert p.p == pytest.approx(wilcoxon(ah2, h2).pvalue)
     same = pair[(0.0,)]                 # a constant ratio: the interval is the point
     assert (same.ratio, same.lo, same.hi) == (0.5, 0.5, 0.5)
+    from hil.campaign.report import advantage, tables
+
+    paired = [t for t in tables(rep) if "paired" in t[0]][0]
+    assert paired[1][-1] == "AH2 better?" and [row[-1] for row in paired[2]] == ["yes", "yes"]
+    assert (advantage(0.9, 1.1), advantage(1.01, 1.2), advantage(0.5, 0.99)) == ("no difference", "no, H2", "yes")
     g = evaluate_gates(rep, [Gate("rms_position_error_m", below=0.4, ratio="ah2/h2", where={"uncertainty": 0.2}),
                              Gate("rms_position_error_m", below=0.4, ratio="ah2/h2"),
                              Gate("rms_position_error_m", below=7.0, stat="max"),
@@ -225,3 +242,132 @@ def test_a_figure_of_mixed_kinds_is_kept_as_text(tmp_path):
     write_results(rows, tmp_path / "m.parquet")
     back, _ = read_results(tmp_path / "m.parquet")
     assert [r["x"] for r in back] == ["1.5", "n/a"] and [r["n"] for r in back] == [2.0, 3.5]
+
+
+def test_profile_axis_runs_robot_runs_one_at_a_time_and_says_so(tmp_path):
+    """paper rows come from the batched kernel, robot rows from the one-at-a-time loop (the kernel does not
+    model the robot's motors): each row names its loop and equals plant.sim's run of its configuration."""
+    from plant.params import ControllerParams
+    from plant.profiles import ROBOT_TOML
+    from plant.sim import run_closed_loop
+    from plant.world import WorldConfig
+    from hil.campaign.firmware import sha256_file
+
+    rc = main(["campaign", "run", "--out", str(tmp_path / "p.parquet"), "--target", "reference", "--scenario", "rect",
+               "--controller", "h2,ah2", "--profile", "paper,robot", "--uncertainty", "0.2", "--duration", "1.5",
+               "--seeds", "0..1", "--jobs", "1", "--quiet"])
+    assert rc == 0
+    rows = read_results(tmp_path / "p.parquet")[0]
+    assert len(rows) == 8 and all(r["status"] == "ok" for r in rows)
+    assert {(r["profile"], r["loop"]) for r in rows} == {("paper", "batch"), ("robot", "per_run")}
+    assert {r["profile_sha256"] for r in rows if r["profile"] == "robot"} == {sha256_file(ROBOT_TOML)}
+    assert {r["profile_sha256"] for r in rows if r["profile"] == "paper"} == {""}
+    cp = ControllerParams.from_toml()
+    for prof in ("paper", "robot"):
+        r = next(x for x in rows if x["profile"] == prof and x["controller"] == "ah2" and x["seed"] == 1)
+        want = run_closed_loop(WorldConfig(scenario="rect", controller="ah2", uncertainty=0.2, seed=1, duration_s=1.5,
+                                           profile=prof), cp).metrics
+        assert r["rms_position_error_m"] == want["rms_position_error_m"]
+        assert r["energy_tau2"] == want["energy_tau2"] and r["max_position_error_m"] == want["max_position_error_m"]
+    robot = [r for r in rows if r["profile"] == "robot"]
+    paper = [r for r in rows if r["profile"] == "paper"]
+    # the two profiles are different plants: the same seed does not give the same error
+    assert {r["rms_position_error_m"] for r in robot}.isdisjoint({r["rms_position_error_m"] for r in paper})
+    assert json.loads(robot[0]["config"])["controller_params"]["LAM_PROJECT"] == 1
+
+
+def test_progress_counts_failures_rate_and_prices_the_eta_by_cost():
+    """runs done of total, failures, sim-s per wall-s, and an ETA that weighs what is left by its loop's cost:
+    after 10 cheap batched runs and 1 dear per-run one, 9 dear ones left take about 9 of the dear one's time."""
+    import io
+
+    from hil.campaign.driver import CampaignProgress
+
+    now = [100.0]
+    pending = [(f"b{i}", "batch", 60.0) for i in range(10)] + [(f"r{i}", "per_run", 60.0) for i in range(10)]
+    out = io.StringIO()
+    prog = CampaignProgress(20, stream=out, every_s=0.0, pending=pending, clock=lambda: now[0])
+    assert prog.line() == "campaign: 0/20 runs, 0 failed, ETA ?, 0 sim-s/wall-s"
+    now[0] += 1.0                         # 10 batched runs of 60 s in 1 s of one worker (0.1 s each)
+    prog.update([{"run_id": f"b{i}", "status": "ok", "sim_s": 60.0, "wall_s": 0.1, "loop": "batch"} for i in range(10)])
+    # nothing priced for per_run yet: the dearest kind seen (batch) prices it: 10 x 60 s x (1/600) s / 1 s done
+    assert prog.eta_s() == pytest.approx(1.0 * 1.0 / 1.0)
+    now[0] += 3.0                         # one robot-profile run: 60 sim-s in 3 s
+    prog.update([{"run_id": "r0", "status": "ok", "sim_s": 60.0, "wall_s": 3.0, "loop": "per_run"}])
+    # left: 9 per_run runs at 3 s each = 27 worker-s; done 4 worker-s in 4 s: ETA 27 s (a count would say 36 s)
+    assert prog.eta_s() == pytest.approx(27.0)
+    now[0] += 1.0
+    prog.update([{"run_id": "r1", "status": "error", "error": "x", "wall_s": 1.0, "loop": "per_run"}])
+    line = prog.line()
+    assert line.startswith("campaign: 12/20 runs, 1 failed, ETA ") and line.endswith(f"{660 / 5:.3g} sim-s/wall-s")
+    assert out.getvalue().count("\n") == 3 and "campaign: 11/20 runs, 0 failed, ETA 27 s, 165 sim-s/wall-s" in out.getvalue()
+
+
+def test_progress_on_stderr_of_a_real_campaign(tmp_path, capsys):
+    """The progress line of a campaign with both loops ends with every run counted and its aggregate rate."""
+    rc = main(["campaign", "run", "--out", str(tmp_path / "p.parquet"), "--profile", "paper,robot", "--duration", "1",
+               "--seeds", "0..1", "--controller", "h2,ah2", "--uncertainty", "0.2", "--jobs", "1", "--json"])
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    outcome, err = json.loads(cap.out), cap.err
+    assert outcome["ran"] == 8
+    last = [line for line in err.splitlines() if line.startswith("campaign: ")][-1]
+    rate = outcome["sim_s"] / outcome["wall_s"]
+    assert outcome["sim_s"] == 8.0 and last.startswith("campaign: 8/8 runs, 0 failed, ETA 0 s, ")
+    shown = float(last.split(", ")[-1].split()[0].replace(",", ""))
+    assert 0.5 * rate < shown < 2.0 * rate        # the driver's clock starts a moment before the outcome's
+
+
+def test_host_and_sim_campaign_records_one_mcap_per_run(tmp_path, host_binary, avr_elf, bridge_binary):
+    """A tiny campaign on the host build (over a pty) and on the AVR build under simavr, both plant profiles:
+    a row per run from its session, and its MCAP in the folder, read back with the mcap library's reader:
+    100 HIL_ACTUATOR in 1 s at 100 Hz, the session metadata naming the run's configuration and build."""
+    from mcap.reader import make_reader
+
+    from hil.campaign.firmware import sha256_file
+
+    rec = tmp_path / "mcap"
+    rc = main(["campaign", "run", "--out", str(tmp_path / "s.parquet"), "--target", "host,sim", "--controller", "h2,ah2",
+               "--profile", "paper,robot", "--duration", "1", "--seeds", "3", "--record-dir", str(rec), "--jobs", "1",
+               "--quiet"])
+    rows = read_results(tmp_path / "s.parquet")[0]
+    assert rc == 0, [r["error"] for r in rows]
+    assert len(rows) == 8 and {(r["target"], r["profile"]) for r in rows} == {
+        (t, p) for t in ("host", "sim") for p in ("paper", "robot")}
+    sha = {"host": sha256_file(host_binary), "sim": sha256_file(avr_elf)}
+    assert sorted(p.name for p in rec.iterdir()) == sorted(f"{r['run_id']}.mcap" for r in rows)
+    for row in rows:
+        assert row["status"] == "ok" and row["loop"] == "session" and row["sim_s"] == pytest.approx(1.0)
+        assert row["firmware_sha256"] == sha[row["target"]] and row["recording"] == f"{row['run_id']}.mcap"
+        with open(rec / row["recording"], "rb") as fh:
+            reader = make_reader(fh)
+            meta = {m.name: m.metadata for m in reader.iter_metadata()}["hil.session"]
+            actuators = sum(1 for _ in reader.iter_messages(topics=["/mavlink/rx/HIL_ACTUATOR"]))
+        assert actuators == 100
+        assert (meta["target"], meta["controller"], meta["profile"], meta["seed"]) == (
+            row["target"], row["controller"], row["profile"], "3")
+        assert meta["firmware_sha256"] == row["firmware_sha256"]
+    # the robot profile is a different plant in the loop too: same seed, same controller, another error
+    err = {(r["target"], r["profile"], r["controller"]): r["rms_position_error_m"] for r in rows}
+    assert err[("host", "paper", "ah2")] != err[("host", "robot", "ah2")]
+    # a run run again (--retry-errors) records beside, never over, its earlier recording
+    from hil.campaign.runner import recording_path
+
+    assert recording_path(rec, rows[0]["run_id"]).name == f"{rows[0]['run_id']}.1.mcap"
+
+
+def test_a_parameter_the_kernel_does_not_model_takes_the_per_run_loop(tmp_path):
+    """LAM_PROJECT=1 on the paper profile: the kernel lacks the projection, so the row comes from plant.sim's
+    loop (and says so), equal to it; LAM_PROJECT=0 stays batched."""
+    from plant.params import ControllerParams
+    from plant.sim import run_closed_loop
+    from plant.world import WorldConfig
+
+    rc = main(["campaign", "run", "--out", str(tmp_path / "l.parquet"), "--controller", "ah2", "--uncertainty", "0.5",
+               "--param", "LAM_PROJECT=0,1", "--duration", "2", "--seeds", "0", "--jobs", "1", "--quiet"])
+    rows = read_results(tmp_path / "l.parquet")[0]
+    assert rc == 0 and {(r["param_LAM_PROJECT"], r["loop"]) for r in rows} == {(0.0, "batch"), (1.0, "per_run")}
+    r = next(x for x in rows if x["param_LAM_PROJECT"] == 1.0)
+    want = run_closed_loop(WorldConfig(controller="ah2", uncertainty=0.5, seed=0, duration_s=2.0),
+                           ControllerParams.from_toml(LAM_PROJECT=1)).metrics
+    assert r["rms_position_error_m"] == want["rms_position_error_m"]

@@ -27,7 +27,7 @@ def elf_1m(tmp_path_factory):
 @pytest.fixture(scope="module")
 def session(elf_1m, tmp_path_factory):
     rec = tmp_path_factory.mktemp("rec400") / "run.mcap"
-    proc = hil("run", "--target", "sim", "--rate", RATE_HZ, "--baud", BAUD, "--firmware", elf_1m, "--duration", "1",
+    proc = hil("run", "--target", "sim", "--profile", "paper", "--scenario", "rect", "--rate", RATE_HZ, "--baud", BAUD, "--firmware", elf_1m, "--duration", "1",
                "--record", rec, "--json", "--quiet")
     assert proc.returncode == 0, proc.stderr
     return json.loads(proc.stdout), rec
