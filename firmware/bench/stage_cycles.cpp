@@ -31,10 +31,12 @@ static void put_line(const char *profile, const char *name, uint32_t cycles)
 
 static volatile float sink;
 
-enum Stage { S_STEP, S_EST, S_WALLS, S_HEAD, S_LAM, S_TAU, S_GUARD, S_ALLOC, S_MOTOR, S_ADAPT, S_COUNT };
-static const char *const STAGE_NAMES[S_COUNT] = {"pipeline_step", "estimator_update", "estimator_walls", "control_heading",
-                                                 "adapt_values", "controller_tau_bar", "guard_apply",
-                                                 "allocation", "motor_duties", "controller_adapt"};
+/* S_STEP and S_AFTER time pipeline_step and pipeline_after_reply whole; the others are their stages
+ * (controller_adapt is the after-reply part's) */
+enum Stage { S_STEP, S_AFTER, S_EST, S_WALLS, S_HEAD, S_TAU, S_GUARD, S_ALLOC, S_MOTOR, S_ADAPT, S_COUNT };
+static const char *const STAGE_NAMES[S_COUNT] = {"pipeline_step", "pipeline_after_reply", "estimator_update",
+                                                 "estimator_walls", "control_heading", "controller_tau_bar",
+                                                 "guard_apply", "allocation", "motor_duties", "controller_adapt"};
 
 /** One frame of the slow curve at step k (10 ms apart). */
 static void frame_at(uint8_t k, StepInput &in, const float pose[3])
@@ -53,7 +55,8 @@ static void frame_at(uint8_t k, StepInput &in, const float pose[3])
     in.sensors.heading = (int16_t)(2000 + 10 * k);
 }
 
-/** The stages of pipeline_step one by one (pipeline.cpp's sequence), each timed into worst[]. */
+/** The stages of pipeline_step and pipeline_after_reply one by one (pipeline.cpp's sequence), each
+ *  timed into worst[]. */
 static uint8_t staged_step(Pipeline &pl, const Model &m, const StepInput &in, float torque[4], uint32_t worst[])
 {
     uint32_t t0, c;
@@ -75,9 +78,8 @@ static uint8_t staged_step(Pipeline &pl, const Model &m, const StepInput &in, fl
     ci.pr = in.desired_pos;
     ci.vr = in.desired_vel;
     ci.ar = in.desired_acc;
-    float lam[3];
-    TIMED(S_LAM, adapt_values(pl.adapt, lam));
-    ControlOutput co;
+    const float *lam = m.adaptive ? pl.adapt.value : m.lam0;
+    ControlOutput &co = pl.co;
     TIMED(S_TAU, controller_tau_bar(ci, lam, m, co));
     uint8_t status;
     TIMED(S_GUARD, status = guard_apply(pl.ranges, in.time_us, m, co.tau_pq));
@@ -85,16 +87,12 @@ static uint8_t staged_step(Pipeline &pl, const Model &m, const StepInput &in, fl
     uint8_t sat;
     TIMED(S_MOTOR, sat = motor_duties(torque, pl.est.enc_delta, pl.est.dt, pl.est.dt_nominal, in.battery_mv, m, pl.duty));
     if (sat) status |= HIL_STATUS_DUTY_SATURATED;
+    /* pipeline_after_reply */
     else if (!pl.est.rebased) {
         TIMED(S_ADAPT, controller_adapt(pl.adapt, co.grad, m, pl.est.dt, pl.est.dt_nominal));
     }
+    pl.adapt_due = 0;
 #undef TIMED
-    for (uint8_t i = 0; i < 3; ++i) pl.s[i] = co.s[i];
-    pl.tau_pq[0] = co.tau_pq[0];
-    pl.tau_pq[1] = co.tau_pq[1];
-    pl.tau2 = co.tau2;
-    pl.sin_theta = sn;
-    pl.cos_theta = cs;
     return (uint8_t)(status | HIL_STATUS_ACTIVE);
 }
 
@@ -139,11 +137,16 @@ static void run_profile(const char *profile, uint8_t robot)
         const uint32_t t0 = board_cycles();
         const uint8_t st = pipeline_step(pl, model, in, torque);
         const uint32_t c = board_cycles() - t0;
+        const uint32_t t1 = board_cycles();
+        pipeline_after_reply(pl, model);
+        const uint32_t c_after = board_cycles() - t1;
         if (k == 0) continue; /* the first frame only takes the encoder baseline */
         if (c > worst[S_STEP]) worst[S_STEP] = c;
+        if (c_after > worst[S_AFTER]) worst[S_AFTER] = c_after;
         if (c < least) least = c;
         const uint8_t st2 = staged_step(staged, model, in, torque2, worst);
-        if (st != st2 || memcmp(torque, torque2, sizeof torque) != 0 || memcmp(pl.duty, staged.duty, sizeof pl.duty) != 0)
+        if (st != st2 || memcmp(torque, torque2, sizeof torque) != 0 || memcmp(pl.duty, staged.duty, sizeof pl.duty) != 0 ||
+            memcmp(pl.adapt.value, staged.adapt.value, sizeof pl.adapt.value) != 0)
             mismatch = 1;
     }
     put_line(profile, "pipeline_step_min", least);

@@ -183,6 +183,8 @@ static void on_sensor_frame(App &app, const mavlink_message_t &msg)
     app.timing.step_cycles = cycles;
     if (cycles > app.timing.step_cycles_max) app.timing.step_cycles_max = cycles;
     send_actuator(app, in.time_us, torque, app.pipeline.duty, cycles, status);
+    /* what only the next step needs (the adaptation), after the reply: not in the step's latency */
+    pipeline_after_reply(app.pipeline, app.model);
 
     /* OVERRUN: another frame's worth of bytes already waiting when this step is done */
     app.timing.overrun_pending = board_uart_available() >= app.link.last_frame_bytes ? 1 : 0;

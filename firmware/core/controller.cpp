@@ -3,15 +3,18 @@
 
 void adapt_reset(AdaptState &a, const Model &m)
 {
-    for (uint8_t i = 0; i < 3; ++i) lazy_set(a.lam[i], m.lam0[i]);
+    for (uint8_t i = 0; i < 3; ++i) {
+        lazy_set(a.lam[i], m.lam0[i]);
+        a.value[i] = lazy_value(a.lam[i]);
+    }
     a.since_fold = 0;
 }
 
 void adapt_values(const AdaptState &a, float out[3])
 {
-    out[0] = lazy_value(a.lam[0]);
-    out[1] = lazy_value(a.lam[1]);
-    out[2] = lazy_value(a.lam[2]);
+    out[0] = a.value[0];
+    out[1] = a.value[1];
+    out[2] = a.value[2];
 }
 
 void control_heading(ControlInput &ci, float sin_theta, float cos_theta)
@@ -105,4 +108,8 @@ void controller_adapt(AdaptState &a, const float grad[3], const Model &m, float 
         }
     }
     a.since_fold = (uint8_t)(f + 1) >= m.fold_every ? 0 : (uint8_t)(f + 1);
+    /* the values the next step reads (here, after the reply, not in the next step) */
+    a.value[0] = lazy_value(a.lam[0]);
+    a.value[1] = lazy_value(a.lam[1]);
+    a.value[2] = lazy_value(a.lam[2]);
 }

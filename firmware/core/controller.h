@@ -9,6 +9,7 @@ static const uint8_t ADAPT_FOLD_EVERY = MH_ADAPT_FOLD_EVERY; /* params.toml [con
 /** The adaptive estimate Lambda_hat = [m_p, m_p l, I_p + 2 m_p l^2], compensated sums. */
 struct AdaptState {
     LazySum lam[3];
+    float value[3];     /* lam[i] rounded to float32 (lazy_value), solved when lam changes: the step reads it */
     uint8_t since_fold; /* step within the fold period: component i folds on step i */
 };
 
@@ -34,7 +35,7 @@ struct ControlOutput {
 void control_heading(ControlInput &ci, float sin_theta, float cos_theta);
 /** Lambda_hat = LAM0 (HIL_RESET, change of CTRL_MODE or LAM0_*). */
 void adapt_reset(AdaptState &a, const Model &m);
-/** Current Lambda_hat values into out[3]. */
+/** Current Lambda_hat values into out[3] (a copy of a.value). */
 void adapt_values(const AdaptState &a, float out[3]);
 /** tau_bar = G0 a_ref + Omega Lambda_hat - (1/beta^2) s, with Lambda_hat = lam[3]. */
 void controller_tau_bar(const ControlInput &in, const float lam[3], const Model &m, ControlOutput &out);

@@ -14,11 +14,10 @@ void pipeline_reset(Pipeline &pl, const Model &m, const float pose[3])
 {
     estimator_reset(pl.est, pose);
     adapt_reset(pl.adapt, m);
-    for (uint8_t i = 0; i < 3; ++i) pl.s[i] = 0.0f;
-    pl.tau_pq[0] = pl.tau_pq[1] = pl.tau2 = 0.0f;
-    pl.sin_theta = 0.0f;
-    pl.cos_theta = 1.0f;
+    for (uint8_t i = 0; i < 3; ++i) pl.co.s[i] = pl.co.grad[i] = 0.0f;
+    pl.co.tau_pq[0] = pl.co.tau_pq[1] = pl.co.tau2 = 0.0f;
     for (uint8_t i = 0; i < 4; ++i) pl.duty[i] = 0;
+    pl.adapt_due = 0;
 }
 
 /** Controller, guard and allocation; co.tau_pq ends as the guarded tau_bar[0:2]. */
@@ -33,7 +32,8 @@ static uint8_t control_stages(const RangesState &ranges, const Model &m, uint32_
 
 void pipeline_tau_bar(const Pipeline &pl, float out[3])
 {
-    tau_world(pl.tau_pq, pl.tau2, pl.sin_theta, pl.cos_theta, out);
+    /* the estimator keeps sin and cos of the last step's heading (the next interval's start) */
+    tau_world(pl.co.tau_pq, pl.co.tau2, pl.est.sin_prev, pl.est.cos_prev, out);
 }
 
 uint8_t pipeline_step(Pipeline &pl, const Model &m, const StepInput &in, float torque[4])
@@ -53,22 +53,23 @@ uint8_t pipeline_step(Pipeline &pl, const Model &m, const StepInput &in, float t
     ci.pr = in.desired_pos;
     ci.vr = in.desired_vel;
     ci.ar = in.desired_acc;
-    float lam[3];
-    if (m.adaptive) adapt_values(pl.adapt, lam);
-    else for (uint8_t i = 0; i < 3; ++i) lam[i] = m.lam0[i];
-    ControlOutput co;
+    /* Lambda_hat as the last adaptation step left it (AdaptState.value), no copy */
+    const float *lam = m.adaptive ? pl.adapt.value : m.lam0;
+    ControlOutput &co = pl.co;
     uint8_t status = control_stages(pl.ranges, m, in.time_us, ci, lam, co, torque);
     /* anti-windup: no adaptation while a wheel's duty is saturated (the torque asked was not given) */
+    pl.adapt_due = 0;
     if (motor_duties(torque, pl.est.enc_delta, pl.est.dt, pl.est.dt_nominal, in.battery_mv, m, pl.duty))
         status |= HIL_STATUS_DUTY_SATURATED;
-    else if (!pl.est.rebased) controller_adapt(pl.adapt, co.grad, m, pl.est.dt, pl.est.dt_nominal);
-    for (uint8_t i = 0; i < 3; ++i) pl.s[i] = co.s[i];
-    pl.tau_pq[0] = co.tau_pq[0];
-    pl.tau_pq[1] = co.tau_pq[1];
-    pl.tau2 = co.tau2;
-    pl.sin_theta = sn;
-    pl.cos_theta = cs;
+    else if (!pl.est.rebased) pl.adapt_due = 1;
     return (uint8_t)(status | HIL_STATUS_ACTIVE);
+}
+
+void pipeline_after_reply(Pipeline &pl, const Model &m)
+{
+    if (!pl.adapt_due) return;
+    pl.adapt_due = 0;
+    controller_adapt(pl.adapt, pl.co.grad, m, pl.est.dt, pl.est.dt_nominal);
 }
 
 uint8_t pipeline_control(const Pipeline &pl, const Model &m, uint32_t time_us, const float p[3],

@@ -13,11 +13,10 @@ struct Pipeline {
     EstimatorState est;
     AdaptState adapt;
     RangesState ranges;
-    float tau_pq[2];   /* last step's tau_bar[0:2] after the guard, as (P, Q) (controller.h) */
-    float tau2;        /* last step's tau_bar[2] */
-    float sin_theta, cos_theta; /* of the last step's heading */
-    float s[3];        /* last step's sliding variable */
+    ControlOutput co;  /* last step's controller results: tau_bar after the guard ((P, Q) and tau_bar[2]),
+                          the sliding variable, and the gradient the adaptation takes after the reply */
     int16_t duty[4];   /* last step's PWM duties (motor.h), -PWM_MAX..PWM_MAX */
+    uint8_t adapt_due; /* pipeline_after_reply has the adaptation step of the last pipeline_step to do */
 };
 
 /** One HIL_SENSOR_FRAME as the pipeline sees it. */
@@ -32,8 +31,14 @@ struct StepInput {
 void pipeline_init(Pipeline &pl, const Model &m);
 /** HIL_RESET: set the pose, Lambda_hat = LAM0, next frame is the first. */
 void pipeline_reset(Pipeline &pl, const Model &m, const float pose[3]);
-/** One control step; writes four wheel torques (and pl.duty) and returns HIL_STATUS bits (ACTIVE included). */
+/** One control step up to the reply: writes four wheel torques (and pl.duty) and returns HIL_STATUS
+ *  bits (ACTIVE included). pipeline_after_reply must follow before the next step. */
 uint8_t pipeline_step(Pipeline &pl, const Model &m, const StepInput &in, float torque[4]);
+/** The rest of the step, whose results only the next step uses (PIPELINE.md, "after the reply"):
+ *  the adaptation update of Lambda_hat. Called once after each pipeline_step, once its torques and
+ *  duties are sent, so the frame-to-reply latency does not carry it; the numerics are those of
+ *  running it at the end of pipeline_step. */
+void pipeline_after_reply(Pipeline &pl, const Model &m);
 /** The last step's tau_bar after the guard, world frame (rotated from (P, Q) here, not in the step). */
 void pipeline_tau_bar(const Pipeline &pl, float out[3]);
 /** Controller + guard + allocation for a given estimator state (no estimator, no adaptation). */

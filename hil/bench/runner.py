@@ -356,7 +356,7 @@ def _budget_figures(fig, prof: ReplayProfile, robot: dict, stages: dict, robot_s
                  "on a slow curve, each stage timed alone in pipeline_step's sequence (52 cycles of timer read "
                  "included); robot: battery reading, LAM_PROJECT 1, two rangers inside GUARD_DIST")
     for prof_name in ("paper", "robot"):
-        for stage in ("pipeline_step", *budget.STAGES):
+        for stage in ("pipeline_step", budget.AFTER_REPLY, *budget.STAGES):
             fig(f"stage_cycles_{prof_name}_{stage}", f"{prof_name}: {stage}", stages.get(f"{prof_name}.{stage}"),
                 "cycles", stage_how, budget.STEP_BUDGET if stage == "pipeline_step" else None, LOWER, sec)
 

@@ -84,6 +84,7 @@ void mh_step(uint32_t time_us, const float desired_pos[3], const float desired_v
     in.sensors.heading = heading;
     in.battery_mv = c.battery_mv;
     *status_out = pipeline_step(c.pipeline, c.model, in, torque_out);
+    pipeline_after_reply(c.pipeline, c.model); /* as the firmware does once the reply is out */
 }
 
 void mh_state(float est_pos[3], float est_vel[3], float lambda_hat[3], float tau_bar[3], float s[3])
@@ -98,7 +99,7 @@ void mh_state(float est_pos[3], float est_vel[3], float lambda_hat[3], float tau
     for (int i = 0; i < 3; ++i) {
         est_vel[i] = e.vel[i];
         lambda_hat[i] = c.model.adaptive ? lam[i] : c.model.lam0[i];
-        s[i] = c.pipeline.s[i];
+        s[i] = c.pipeline.co.s[i];
     }
 }
 
