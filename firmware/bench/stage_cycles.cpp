@@ -32,11 +32,11 @@ static void put_line(const char *profile, const char *name, uint32_t cycles)
 static volatile float sink;
 
 /* S_STEP and S_AFTER time pipeline_step and pipeline_after_reply whole; the others are their stages
- * (controller_adapt is the after-reply part's) */
-enum Stage { S_STEP, S_AFTER, S_EST, S_WALLS, S_HEAD, S_TAU, S_GUARD, S_ALLOC, S_MOTOR, S_ADAPT, S_COUNT };
+ * (estimator_walls and controller_adapt are the after-reply part's) */
+enum Stage { S_STEP, S_AFTER, S_EST, S_HEAD, S_TAU, S_GUARD, S_ALLOC, S_MOTOR, S_WALLS, S_ADAPT, S_COUNT };
 static const char *const STAGE_NAMES[S_COUNT] = {"pipeline_step", "pipeline_after_reply", "estimator_update",
-                                                 "estimator_walls", "control_heading", "controller_tau_bar",
-                                                 "guard_apply", "allocation", "motor_duties", "controller_adapt"};
+                                                 "control_heading", "controller_tau_bar", "guard_apply",
+                                                 "allocation", "motor_duties", "estimator_walls", "controller_adapt"};
 
 /** One frame of the slow curve at step k (10 ms apart). */
 static void frame_at(uint8_t k, StepInput &in, const float pose[3])
@@ -68,7 +68,6 @@ static uint8_t staged_step(Pipeline &pl, const Model &m, const StepInput &in, fl
     ControlInput ci;
     float sn, cs;
     TIMED(S_EST, estimator_update(pl.est, in.sensors, in.time_us, m, &sn, &cs));
-    TIMED(S_WALLS, estimator_walls(pl.est, pl.ranges, m, sn, cs));
     TIMED(S_HEAD, control_heading(ci, sn, cs));
     const float p[3] = {pl.est.x.hi, pl.est.y.hi, pl.est.theta};
     ci.p = p;
@@ -88,7 +87,8 @@ static uint8_t staged_step(Pipeline &pl, const Model &m, const StepInput &in, fl
     TIMED(S_MOTOR, sat = motor_duties(torque, pl.est.enc_delta, pl.est.dt, pl.est.dt_nominal, in.battery_mv, m, pl.duty));
     if (sat) status |= HIL_STATUS_DUTY_SATURATED;
     /* pipeline_after_reply */
-    else if (!pl.est.rebased) {
+    TIMED(S_WALLS, estimator_walls(pl.est, pl.ranges, m, sn, cs));
+    if (!sat && !pl.est.rebased) {
         TIMED(S_ADAPT, controller_adapt(pl.adapt, co.grad, m, pl.est.dt, pl.est.dt_nominal));
     }
     pl.adapt_due = 0;
@@ -146,7 +146,8 @@ static void run_profile(const char *profile, uint8_t robot)
         if (c < least) least = c;
         const uint8_t st2 = staged_step(staged, model, in, torque2, worst);
         if (st != st2 || memcmp(torque, torque2, sizeof torque) != 0 || memcmp(pl.duty, staged.duty, sizeof pl.duty) != 0 ||
-            memcmp(pl.adapt.value, staged.adapt.value, sizeof pl.adapt.value) != 0)
+            memcmp(pl.adapt.value, staged.adapt.value, sizeof pl.adapt.value) != 0 ||
+            memcmp(&pl.est, &staged.est, sizeof pl.est) != 0)
             mismatch = 1;
     }
     put_line(profile, "pipeline_step_min", least);

@@ -43,7 +43,6 @@ uint8_t pipeline_step(Pipeline &pl, const Model &m, const StepInput &in, float t
     ControlInput ci;
     float sn, cs;
     estimator_update(pl.est, in.sensors, in.time_us, m, &sn, &cs);
-    estimator_walls(pl.est, pl.ranges, m, sn, cs);
     control_heading(ci, sn, cs);
     const float p[3] = {pl.est.x.hi, pl.est.y.hi, pl.est.theta};
     ci.p = p;
@@ -67,6 +66,9 @@ uint8_t pipeline_step(Pipeline &pl, const Model &m, const StepInput &in, float t
 
 void pipeline_after_reply(Pipeline &pl, const Model &m)
 {
+    /* the wall correction of this step's pose (PIPELINE.md 1.8), with the heading's sin/cos the
+     * estimator kept: the controller sees it from the next step on */
+    estimator_walls(pl.est, pl.ranges, m, pl.est.sin_prev, pl.est.cos_prev);
     if (!pl.adapt_due) return;
     pl.adapt_due = 0;
     controller_adapt(pl.adapt, pl.co.grad, m, pl.est.dt, pl.est.dt_nominal);

@@ -34,10 +34,10 @@ void pipeline_reset(Pipeline &pl, const Model &m, const float pose[3]);
 /** One control step up to the reply: writes four wheel torques (and pl.duty) and returns HIL_STATUS
  *  bits (ACTIVE included). pipeline_after_reply must follow before the next step. */
 uint8_t pipeline_step(Pipeline &pl, const Model &m, const StepInput &in, float torque[4]);
-/** The rest of the step, whose results only the next step uses (PIPELINE.md, "after the reply"):
- *  the adaptation update of Lambda_hat. Called once after each pipeline_step, once its torques and
- *  duties are sent, so the frame-to-reply latency does not carry it; the numerics are those of
- *  running it at the end of pipeline_step. */
+/** The rest of the step, whose results only the next step uses (PIPELINE.md, "After the reply"):
+ *  the wall correction of the position (1.8) and the adaptation update of Lambda_hat. Called once
+ *  after each pipeline_step, once its torques and duties are sent, so the frame-to-reply latency
+ *  does not carry it. */
 void pipeline_after_reply(Pipeline &pl, const Model &m);
 /** The last step's tau_bar after the guard, world frame (rotated from (P, Q) here, not in the step). */
 void pipeline_tau_bar(const Pipeline &pl, float out[3]);

@@ -16,9 +16,9 @@ STEP_BUDGET = 20000        # cycles at 100 Hz (tolerances' [timing.budget."100"]
 HEADROOM_TARGET = 18000    # the robot profile's step with room for the estimator's fusion (issue 14 item 5)
 # the stages of firmware/bench/stage_cycles.cpp, in pipeline order: pipeline_step's (frame in -> reply
 # out, the step budget's), then pipeline_after_reply's (after the reply, in the loop's budget only)
-STAGES = ("estimator_update", "estimator_walls", "control_heading", "controller_tau_bar", "guard_apply",
-          "allocation", "motor_duties", "controller_adapt")
-AFTER_REPLY = "pipeline_after_reply"  # its whole (controller_adapt and what it does besides)
+STAGES = ("estimator_update", "control_heading", "controller_tau_bar", "guard_apply", "allocation", "motor_duties",
+          "estimator_walls", "controller_adapt")
+AFTER_REPLY = "pipeline_after_reply"  # its whole: estimator_walls, controller_adapt
 
 
 def percentile(values: list[int], q: float) -> int | None:

@@ -123,8 +123,6 @@ class Pipeline:
                 self.est = estimator.rebaseline(self.est)
         before = self.est
         est = estimator.update(before, frame, p)
-        if self.range_mm is not None:
-            est = estimator.walls(est, self.range_mm, self.range_time_us, p)
         self.est = est
         pos = est.pos
         vr = frame["desired_vel"]
@@ -156,6 +154,9 @@ class Pipeline:
         if not est.rebased and not duty_sat and p.CTRL_MODE == 1:
             self.lambda_hat = controller.project(ctl.lambda_hat, self.fold, p)
             self.fold = (self.fold + 1) % controller.fold_every(p)
+        # after the reply (PIPELINE.md): the wall correction of this step's pose, seen from the next step on
+        if self.range_mm is not None:
+            self.est = estimator.walls(est, self.range_mm, self.range_time_us, p)
         return alloc.torque, status
 
 
