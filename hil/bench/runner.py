@@ -353,7 +353,7 @@ def _budget_figures(fig, prof: ReplayProfile, robot: dict, stages: dict, robot_s
     fig("stack_high_water_robot_bytes", "robot profile: stack high-water mark", robot["stack_high_water_bytes"], "B",
         "largest HIL_TELEMETRY.stack_high_water of the robot-profile session", None, LOWER, sec)
     stage_how = ("python -m hil.bench.stage_cycles (firmware/bench/stage_cycles.cpp): the largest of 47 steps "
-                 "on a slow curve, each stage timed alone in pipeline_step's and pipeline_after_reply's sequence (52 of timer read "
+                 "on a slow curve, each stage timed alone in pipeline_step's and pipeline_after_reply's sequence (52 cycles of timer read "
                  "included); robot: battery reading, LAM_PROJECT 1, two rangers inside GUARD_DIST")
     for prof_name in ("paper", "robot"):
         for stage in ("pipeline_step", budget.AFTER_REPLY, *budget.STAGES):
