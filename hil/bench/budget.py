@@ -16,9 +16,11 @@ from hil.bench.profile import ReplayProfile
 
 STEP_BUDGET = 20000        # cycles at 100 Hz (tolerances' [timing.budget."100"], the issue's budget)
 HEADROOM_TARGET = 18000    # the robot profile's step with room for the estimator's fusion (issue 14 item 5)
-# the stages of firmware/bench/stage_cycles.cpp, in pipeline order
-STAGES = ("estimator_update", "estimator_walls", "control_heading", "adapt_values", "controller_tau_bar", "guard_apply",
-          "allocation", "motor_duties", "controller_adapt")
+# the stages of firmware/bench/stage_cycles.cpp, in pipeline order: pipeline_step's (frame in -> reply
+# out, the step budget's), then pipeline_after_reply's (after the reply, in the loop's budget only)
+STAGES = ("estimator_update", "control_heading", "controller_tau_bar", "guard_apply", "allocation", "motor_duties",
+          "estimator_walls", "controller_adapt")
+AFTER_REPLY = "pipeline_after_reply"  # its whole: estimator_walls, controller_adapt
 
 
 def percentile(values: list[int], q: float) -> int | None:
@@ -104,9 +106,10 @@ def figures(fig, prof: ReplayProfile, robot: dict, stages: dict, robot_s: float)
     fig("stack_high_water_robot_bytes", "robot profile: stack high-water mark", robot["stack_high_water_bytes"], "B",
         "largest HIL_TELEMETRY.stack_high_water of the robot-profile session", None, LOWER, sec)
     stage_how = ("python -m hil.bench.stage_cycles (firmware/bench/stage_cycles.cpp): the largest of 47 steps "
-                 "on a slow curve, each stage timed alone in pipeline_step's sequence (52 cycles of timer read "
-                 "included); robot: battery reading, LAM_PROJECT 1, two rangers inside GUARD_DIST")
+                 "on a slow curve, each stage timed alone in pipeline_step's and pipeline_after_reply's sequence (52 cycles "
+                 "of timer read included); robot: battery reading, the board settings of [profiles.robot], two "
+                 "rangers inside GUARD_DIST")
     for prof_name in ("paper", "robot"):
-        for stage in ("pipeline_step", *STAGES):
+        for stage in ("pipeline_step", AFTER_REPLY, *STAGES):
             fig(f"stage_cycles_{prof_name}_{stage}", f"{prof_name}: {stage}", stages.get(f"{prof_name}.{stage}"),
                 "cycles", stage_how, STEP_BUDGET if stage == "pipeline_step" else None, LOWER, sec)
