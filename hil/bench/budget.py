@@ -15,7 +15,6 @@ from hil.bench.figures import HIGHER, LOWER
 from hil.bench.profile import ReplayProfile
 
 STEP_BUDGET = 20000        # cycles at 100 Hz (tolerances' [timing.budget."100"], the issue's budget)
-HEADROOM_TARGET = 18000    # the robot profile's step with room for the estimator's fusion (issue 14 item 5)
 # the stages of firmware/bench/stage_cycles.cpp, in pipeline order: pipeline_step's (frame in -> reply
 # out, the step budget's), then pipeline_after_reply's (after the reply, in the loop's budget only)
 STAGES = ("estimator_update", "control_heading", "controller_tau_bar", "guard_apply", "allocation", "motor_duties",
@@ -100,9 +99,8 @@ def figures(fig, prof: ReplayProfile, robot: dict, stages: dict, robot_s: float)
     fig("step_cycles_median_robot", "robot profile: step cycles, median", robot["step_cycles_median"], "cycles",
         robot_how, None, LOWER, sec)
     fig("step_headroom_robot", "robot profile: budget minus largest step", STEP_BUDGET - robot["step_cycles_max"],
-        "cycles", f"{STEP_BUDGET} - step_cycles_max_robot; >= {STEP_BUDGET - HEADROOM_TARGET} "
-        "leaves room for the estimator's fusion (issue 14 item 5)", STEP_BUDGET - HEADROOM_TARGET,
-        HIGHER, sec)
+        "cycles", f"{STEP_BUDGET} - step_cycles_max_robot (the estimator's fusion included: what is left "
+        "for later stages)", None, HIGHER, sec)
     fig("stack_high_water_robot_bytes", "robot profile: stack high-water mark", robot["stack_high_water_bytes"], "B",
         "largest HIL_TELEMETRY.stack_high_water of the robot-profile session", None, LOWER, sec)
     stage_how = ("python -m hil.bench.stage_cycles (firmware/bench/stage_cycles.cpp): the largest of 47 steps "
