@@ -19,6 +19,7 @@ from .errors import HilError, LinkTimeout
 from .protocol import FrameDecoder
 from plant.wire import HilStatus
 from .params import DEFAULT_BAUD, F_CPU_HZ
+from .replay_pins import BOARD_RANGES_NEW, board_frame, read_board_sensors  # noqa: F401 (hil check reads them here)
 
 TARGETS = ("sim", "host", "reference")
 TX_TOPIC = "/link/tx"
@@ -250,7 +251,7 @@ def replay(cfg: ReplayConfig, recording=None) -> ReplayResult:
     out = _Output(cfg.out, _source_metadata(rec, cfg, firmware), cfg.overwrite, (cfg.source, firmware or None))
     try:
         if cfg.target == "reference":
-            _replay_reference(records, out, result)
+            _replay_reference(records, out, result, read_board_sensors(rec))
         elif cfg.target == "sim":
             from .replay_sim import replay_sim
 
@@ -328,8 +329,11 @@ def reference_params(changes: dict[str, float]):
     return ControllerParams.from_toml(**changes)
 
 
-def iter_reference(records: list[TxRecord], notes: list[str] | None = None):
-    """Run the float64 reference on recorded rig->firmware bytes: yields (record, messages, step or None)."""
+def iter_reference(records: list[TxRecord], notes: list[str] | None = None, board: dict[int, dict] | None = None):
+    """Run the float64 reference on recorded rig->firmware bytes: yields (record, messages, step or None).
+
+    ``board``: HIL_BOARD_SENSORS by time_us (pins mode): each frame is stepped on what the board's drivers
+    read, and the ranges they report as new are stored for that step first, as the firmware does."""
     from plant.reference import Pipeline
 
     changes: dict[str, float] = {}
@@ -354,12 +358,16 @@ def iter_reference(records: list[TxRecord], notes: list[str] | None = None):
             elif kind == "HIL_RANGES":
                 pipe.set_ranges(int(m.time_us), list(m.range_mm))
             elif kind == "HIL_SENSOR_FRAME":
-                steps.append(pipe.step(frame_dict(m)).to_json())
+                frame = frame_dict(m)
+                read = board.get(frame["time_us"]) if board else None
+                if read is not None and int(read["flags"]) & BOARD_RANGES_NEW:
+                    pipe.set_ranges(frame["time_us"], [int(v) for v in read["range_mm"]])
+                steps.append(pipe.step(board_frame(frame, read)).to_json())
         yield r, msgs, steps
 
 
-def _replay_reference(records: list[TxRecord], out: _Output, result: ReplayResult) -> None:
-    for r, msgs, steps in iter_reference(records, result.notes):
+def _replay_reference(records: list[TxRecord], out: _Output, result: ReplayResult, board=None) -> None:
+    for r, msgs, steps in iter_reference(records, result.notes, board):
         result.tx_records += 1
         result.tx_bytes += len(r.data)
         result.frames_sent += len(steps)
@@ -369,6 +377,7 @@ def _replay_reference(records: list[TxRecord], out: _Output, result: ReplayResul
             result.reference_steps += 1
 
 
-def reference_outputs(records: list[TxRecord]) -> list[dict]:
-    """The float64 reference's step outputs (JSON dicts) on the recorded rig->firmware bytes."""
-    return [step for _, _, steps in iter_reference(records) for step in steps]
+def reference_outputs(records: list[TxRecord], board: dict[int, dict] | None = None) -> list[dict]:
+    """The float64 reference's step outputs (JSON dicts) on the recorded rig->firmware bytes (and, in
+    pins mode, the board's own readings: ``board``, see iter_reference)."""
+    return [step for _, _, steps in iter_reference(records, board=board) for step in steps]

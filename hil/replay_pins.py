@@ -1,6 +1,7 @@
 """``hil replay --target sim`` of a pins-mode recording: the recorded pin requests go to the bridge at
 their recorded cycles (before the link bytes of the same cycle, as the rig sent them), and the
-bridge's pin events are recorded again (/pins/out), so the two can be compared byte for byte."""
+bridge's pin events are recorded again (/pins/out), so the two can be compared byte for byte; and the
+board's own readings (HIL_BOARD_SENSORS) that the float64 reference steps on in pins mode."""
 
 from __future__ import annotations
 
@@ -47,3 +48,22 @@ class PinReplay:
         if self.recorder is not None:
             self.recorder.write(spec, RECORD.pack(cycle) + data, self.link.cycles_to_ns(cycle))
 
+
+BOARD_SENSORS_TOPIC = "/mavlink/rx/HIL_BOARD_SENSORS"
+BOARD_RANGES_NEW = 1                 # HIL_BOARD_SENSORS.flags bit 0
+
+
+def read_board_sensors(recording) -> dict[int, dict]:
+    """HIL_BOARD_SENSORS of a recording (pins mode: what the board's drivers read), by frame time_us;
+    empty for a recording whose board took its sensors from the link."""
+    if BOARD_SENSORS_TOPIC not in recording.channels:
+        return {}
+    return {int(m["time_us"]): m for _, _, _, m in recording.iter_messages([BOARD_SENSORS_TOPIC])}
+
+
+def board_frame(frame: dict, board: dict | None) -> dict:
+    """The frame as the board stepped on it: its drivers' readings (HIL_BOARD_SENSORS) replace the link's."""
+    if board is None:
+        return frame
+    return {**frame, "enc": [int(v) for v in board["enc"]], "gyro_z": int(board["gyro_z"]),
+            "heading": int(board["heading"]), "battery_mv": int(board["battery_mv"])}

@@ -76,6 +76,18 @@ static void send_actuator(App &app, uint32_t time_us, const float torque[4], con
     link_send_tx(app.link);
 }
 
+/* HIL_BOARD_SENSORS: what a board's own drivers read and the step ran on (boards that read their pins) */
+static void send_board_sensors(App &app, const StepInput &in, const uint16_t range_mm[MH_RANGER_COUNT],
+                               uint8_t board_sensors)
+{
+    const uint16_t no_ranges[MH_RANGER_COUNT] = {0, 0, 0, 0, 0, 0};
+    const uint8_t flags = ((board_sensors & BOARD_RANGES_NEW) ? 1 : 0) | ((board_sensors & BOARD_DRIVER_FAULT) ? 2 : 0);
+    mavlink_msg_hil_board_sensors_pack_chan(MH_SYSID, MH_COMPID, MAVLINK_COMM_0, &app.link.tx, in.time_us,
+                                            in.sensors.enc, in.sensors.gyro_z, in.sensors.heading, in.battery_mv,
+                                            flags, (flags & 1) ? range_mm : no_ranges);
+    link_send_tx(app.link);
+}
+
 static uint8_t target_is_us(uint8_t sys, uint8_t comp)
 {
     return (sys == 0 || sys == MH_SYSID) && (comp == 0 || comp == MH_COMPID);
@@ -183,6 +195,7 @@ static void on_sensor_frame(App &app, const mavlink_message_t &msg)
     app.timing.step_cycles = cycles;
     if (cycles > app.timing.step_cycles_max) app.timing.step_cycles_max = cycles;
     send_actuator(app, in.time_us, torque, app.pipeline.duty, cycles, status);
+    if (board_sensors & BOARD_SENSORS_READ) send_board_sensors(app, in, range_mm, board_sensors);
 
     /* OVERRUN: another frame's worth of bytes already waiting when this step is done */
     app.timing.overrun_pending = board_uart_available() >= app.link.last_frame_bytes ? 1 : 0;

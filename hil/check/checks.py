@@ -94,11 +94,13 @@ def numerics_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[Check
 def timing_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[CheckItem]:
     items: list[CheckItem] = []
     tm = fig["timing"]
-    step_budget, loop_budget = tol.budget(tm["rate_hz"])
+    io = tm.get("io", "serial")
+    step_budget, loop_budget = tol.budget(tm["rate_hz"], io)
+    which = " (pins mode: with the drivers' interrupt load)" if io == "pins" else ""
     _le(items, "budget.step_cycles", "budget", tm["step_cycles_max"], step_budget,
-        f"largest HIL_ACTUATOR.step_cycles against the budget at {tm['rate_hz']:g} Hz")
+        f"largest HIL_ACTUATOR.step_cycles against the budget at {tm['rate_hz']:g} Hz{which}")
     _le(items, "budget.loop_cycles", "budget", tm["loop_cycles_max"], loop_budget,
-        f"largest HIL_TELEMETRY.loop_cycles against the budget at {tm['rate_hz']:g} Hz")
+        f"largest HIL_TELEMETRY.loop_cycles against the budget at {tm['rate_hz']:g} Hz{which}")
     if base is not None:
         pct = float(tol.data["timing"]["vs_baseline_pct"])
         for key in TIMING_GATED:

@@ -77,7 +77,7 @@ def _until(run: RunData, until_s: float) -> RunData:
 def _load_run_cached(path_str: str, size: int, mtime_ns: int) -> RunData:
     path = Path(path_str)
     from ..record import RecordingError, open_recording
-    from ..replay import read_tx_records, reference_outputs
+    from ..replay import read_board_sensors, read_tx_records, reference_outputs
 
     try:
         rec = open_recording(path)
@@ -108,7 +108,7 @@ def _load_run_cached(path_str: str, size: int, mtime_ns: int) -> RunData:
     frames = [m for _, _, _, m in rec.iter_messages([SENSOR_FRAME])] if SENSOR_FRAME in rec.channels else []
     truth = [m for _, _, _, m in rec.iter_messages([TRUTH])] if TRUTH in rec.channels else []
     try:
-        reference = reference_outputs(read_tx_records(rec))
+        reference = reference_outputs(read_tx_records(rec), read_board_sensors(rec))
     except UserError as exc:
         raise CheckError(f"cannot recompute the reference for {path}: {exc.problem}", exc.fix)
     return RunData(actuators, telemetry, frames, truth, reference, meta_session, meta_replay,

@@ -49,11 +49,13 @@ class Tolerances:
     def signal(self, name: str) -> dict:
         return self.data["numerics"][name]
 
-    def budget(self, rate_hz: float) -> tuple[float, float]:
-        """(step, loop) cycle budget at rate_hz: a listed rate, else the nearest one scaled with the period."""
-        table = self.data["timing"].get("budget", {})
+    def budget(self, rate_hz: float, io: str = "serial") -> tuple[float, float]:
+        """(step, loop) cycle budget at rate_hz: a listed rate, else the nearest one scaled with the period.
+        ``io`` "pins": the robot board's budget with its drivers' interrupt load ([timing.budget_pins])."""
+        name = "budget_pins" if io == "pins" else "budget"
+        table = self.data["timing"].get(name, {})
         if not table:
-            raise CheckError("tolerances have no [timing.budget.\"RATE\"] table", "add one (e.g. \"100\")")
+            raise CheckError(f"tolerances have no [timing.{name}.\"RATE\"] table", "add one (e.g. \"100\")")
         rates = {float(k): v for k, v in table.items()}
         if rate_hz in rates:
             b = rates[rate_hz]

@@ -116,5 +116,16 @@
       <field type="float[3]" name="pose">Initial pose x (m), y (m), theta (rad).</field>
       <field type="uint8_t" name="flags">Reserved, 0.</field>
     </message>
+    <message id="30186" name="HIL_BOARD_SENSORS">
+      <description>Firmware to rig, right after the HIL_ACTUATOR of a step, only from a board that reads its own sensors on its pins (the robot board): what its drivers read and the step ran on, so the float64 reference can be fed the same inputs.</description>
+      <field type="uint32_t" name="time_us" units="us">time_us of the sensor frame the step answered.</field>
+      <field type="int32_t[4]" name="enc">Cumulative wheel encoder ticks as the quadrature decoders held them, FL, FR, RL, RR.</field>
+      <field type="int16_t" name="gyro_z">IMU yaw rate as the I2C driver read it, HIL_SENSOR_FRAME's scale.</field>
+      <field type="int16_t" name="heading">IMU heading as the I2C driver read it, HIL_SENSOR_FRAME's binary angle.</field>
+      <field type="uint16_t" name="battery_mv" units="mV">Battery voltage as the ADC driver read it.</field>
+      <field type="uint8_t" name="flags">Bit 0: range_mm holds a new set of the six rangers, stored for this step; bit 1: a driver reported a fault.</field>
+      <extensions/>
+      <field type="uint16_t[6]" name="range_mm" units="mm">The rangers' new readings (65535 = no echo) when flags bit 0 is set, else 0 (trimmed off the wire).</field>
+    </message>
   </messages>
 </mavlink>

@@ -97,7 +97,8 @@ class Session:
         if cfg.kind == "host" and not cfg.is_realtime:     # the host build fed in lockstep: on session time
             link = SessionClockLink(link)
         # one tap at the firmware's end of the wire (inside the faults), like pyserial's spy://
-        tap = WireTap(self.loop.recorder, LiveReference() if cfg.float64_twin else None, on_step=self.agreement.expect,
+        twin = LiveReference({} if cfg.io == "pins" else None) if cfg.float64_twin else None  # pins: on the board's readings
+        tap = WireTap(self.loop.recorder, twin, on_step=self.agreement.expect,
                       scene=scene, forward=self.forwarder)
         if self.worker.threaded and cfg.kind == "sim" and self.faults is None:
             # the rig's decoder sees exactly the tap's bytes, one chunk per run: the tap records its messages

@@ -13,12 +13,16 @@ from ..replay import TxRecord, iter_reference
 
 
 class LiveReference:
-    """``feed(TxRecord) -> (decoded messages, reference steps)`` for each write to the firmware."""
+    """``feed(TxRecord) -> (decoded messages, reference steps)`` for each write to the firmware.
 
-    def __init__(self) -> None:
+    ``board``: the HIL_BOARD_SENSORS seen so far by time_us (pins mode, filled by the tap), which
+    iter_reference steps each frame on; the tap then feeds a frame only once its reading is in."""
+
+    def __init__(self, board: dict | None = None) -> None:
         self.notes: list[str] = []          # values the reference refused (the board refuses them too)
+        self.board = board
         self._inbox: collections.deque[TxRecord] = collections.deque()
-        self._run = iter_reference(self._records(), self.notes)
+        self._run = iter_reference(self._records(), self.notes, board)
 
     def _records(self):
         """The records iter_reference reads: exactly the one ``feed`` just queued, each time it asks."""
@@ -41,19 +45,35 @@ class Agreement:
         self.max_abs = 0.0
         self.sum_sq = 0.0
         self._torque: dict[int, list[float]] = {}
+        self._replies: dict[int, list[float]] = {}   # replies in before their twin step (pins mode: the
+                                                     # twin waits for the board's HIL_BOARD_SENSORS)
 
     def expect(self, step: dict) -> None:
         """A twin step, to be compared with the firmware's reply to the same frame."""
-        self._torque[int(step["time_us"])] = step["torque"]
-        while len(self._torque) > self.KEEP:
-            del self._torque[next(iter(self._torque))]
+        t = int(step["time_us"])
+        fw = self._replies.pop(t, None)
+        if fw is not None:
+            self._compare(fw, step["torque"])
+            return
+        self._torque[t] = step["torque"]
+        self._trim(self._torque)
 
     def add(self, reply) -> None:
         """The firmware's answering HIL_ACTUATOR."""
-        ref = self._torque.pop(int(reply.time_us), None)
+        t = int(reply.time_us)
+        ref = self._torque.pop(t, None)
         if ref is None:
+            self._replies[t] = list(reply.torque)
+            self._trim(self._replies)
             return
-        diff = max(abs(a - b) for a, b in zip(reply.torque, ref))
+        self._compare(reply.torque, ref)
+
+    def _trim(self, waiting: dict) -> None:
+        while len(waiting) > self.KEEP:
+            del waiting[next(iter(waiting))]
+
+    def _compare(self, fw, ref) -> None:
+        diff = max(abs(a - b) for a, b in zip(fw, ref))
         self.n += 1
         self.max_abs = max(self.max_abs, diff)
         self.sum_sq += diff * diff

@@ -46,7 +46,7 @@ def test_copied_standard_messages_match_common():
 
     mod = dialect.load()
     own = {name for name in message_ids(dialect.XML_PATH).values() if name.startswith("HIL_")}
-    assert len(own) == 6
+    assert len(own) == 7                 # HIL_BOARD_SENSORS (30186): the robot board's own readings
     for msg_id, name in message_ids(dialect.XML_PATH).items():
         if name in own:
             assert msg_id not in common.mavlink_map
