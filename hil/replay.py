@@ -215,7 +215,7 @@ def _source_metadata(recording, cfg: ReplayConfig, firmware: str) -> dict[str, s
             "source_truncated": str(recording.truncated), "target": cfg.target,
             "firmware_file": firmware, "firmware_sha256": _sha256(Path(firmware)) if firmware else "",
             "dialect_hash": f"0x{dialect.dialect_hash():08x}",
-            "source_session": session, "rate_hz": session.get("rate_hz", "100.0"),
+            "source_session": session, "rate_hz": session.get("rate_hz", "100.0"), "io": session.get("io") or "serial",
             "baud": str(cfg.baud or session.get("baud", str(DEFAULT_BAUD))),
             "rig_version": __import__("hil").__version__}
 

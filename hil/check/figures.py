@@ -81,7 +81,7 @@ def timing_figures(run: RunData) -> dict:
     """Step and loop cycles of a recording (hil.timing.timing_figures, the session summary's function)."""
     from ..timing import timing_figures as figures_of
 
-    return {**figures_of(run.actuators, run.telemetry, 0, rate_hz(run)), "io": run.session.get("io") or "serial"}
+    return {**figures_of(run.actuators, run.telemetry, 0, rate_hz(run)), "io": run.session.get("io") or run.replay.get("io") or "serial"}
 
 
 def timing_deltas(run: RunData, base: RunData) -> dict:

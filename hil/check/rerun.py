@@ -32,7 +32,9 @@ def session_config_of(run: RunData, elf: Path, until_s: float | None, record: Pa
                          uncertainty=num("uncertainty", float, 0.2), variation=m.get("variation", "const"),
                          rate_hz=num("rate_hz", float, 100.0), baud=num("baud", int, DEFAULT_BAUD),
                          duration_s=duration, seed=num("seed", int, 1), elf=elf, record=record,
-                         params=params, float64_twin=False)
+                         params=params, float64_twin=False, profile=m.get("profile") or "paper",
+                         robot_toml=None if m.get("robot_toml") in (None, "", "None") else Path(m["robot_toml"]),
+                         io=m.get("io") or "serial")
 
 
 def closed_loop_tracking(src: RunData, elf: Path, until_s: float | None, notes: list[str]) -> dict:

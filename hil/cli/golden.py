@@ -1,5 +1,5 @@
-"""``hil golden``: regenerate the golden recordings (short rect and field runs, H2 and AH2, and one field
-AH2 run of the robot profile) under simavr.
+"""``hil golden``: regenerate the golden recordings (short rect and field runs, H2 and AH2, one field
+AH2 run of the robot profile, and a short one of the robot board in pins mode) under simavr.
 
 Each is a normal ``hil run`` recording, rewritten compactly (large zstd chunks)
 with an extra ``hil.golden`` metadata record: the firmware's flash and static
@@ -20,17 +20,18 @@ MAX_BYTES = 2 * 1024 * 1024
 
 @dataclass(frozen=True)
 class GoldenRun:
-    """One golden recording: scenario, controller, simulated seconds, plant profile (every run must pass
-    the session's default verdict)."""
+    """One golden recording: scenario, controller, simulated seconds, plant profile, io (pins: the robot
+    board's build, its sensors and motors on pins); every run must pass the session's default verdict."""
 
     scenario: str
     controller: str
     duration_s: float
     profile: str = "paper"
+    io: str = "serial"
 
     @property
     def name(self) -> str:
-        suffix = "" if self.profile == "paper" else f"-{self.profile}"
+        suffix = ("" if self.profile == "paper" else f"-{self.profile}") + ("" if self.io == "serial" else f"-{self.io}")
         return f"{self.scenario}-{self.controller}{suffix}.mcap"
 
 
@@ -38,13 +39,18 @@ GOLDEN_RUNS = (GoldenRun("rect", "h2", 20.0), GoldenRun("rect", "ah2", 20.0),
                GoldenRun("field", "h2", 20.0), GoldenRun("field", "ah2", 20.0),
                # the robot profile's busiest step (stage 6 and the guard near the field's walls): its
                # step is judged against the 100 Hz budget on every build (tests/hil/check/test_golden_check.py)
-               GoldenRun("field", "ah2", 20.0, profile="robot"))
+               GoldenRun("field", "ah2", 20.0, profile="robot"),
+               # the robot board in pins mode (its drivers, HIL_BOARD_SENSORS, /pins/in and /pins/out):
+               # 7 s keeps the pin traffic under MAX_BYTES (10 s: 2.5 MB)
+               GoldenRun("field", "ah2", 7.0, profile="robot", io="pins"))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("recordings/golden"),
                    help="folder for the golden files (each replaced only once its new version is complete)")
     p.add_argument("--firmware", type=Path, default=None, help="AVR ELF (default build/avr/mecanum_hil.elf)")
+    p.add_argument("--robot-firmware", type=Path, default=None,
+                   help="the robot board's ELF for the pins-mode runs (default build/robot/mecanum_hil_robot.elf)")
     p.add_argument("--only", default=None, help="regenerate only files whose name contains this, e.g. rect-ah2")
     p.add_argument("--duration", type=float, default=None, help="override the simulated seconds of every run")
     p.add_argument("--json", action="store_true", help="print what was written as JSON")
@@ -98,7 +104,8 @@ def make_golden(run: GoldenRun, out_dir: Path, elf: Path) -> dict:
     final = out_dir / run.name
     tmp = out_dir / f"{Path(run.name).stem}.session.mcap"   # the session's own file, rewritten compactly
     cfg = SessionConfig(target="sim", scenario=run.scenario, controller=run.controller,
-                        duration_s=run.duration_s, record=tmp, elf=elf, overwrite=True, profile=run.profile)
+                        duration_s=run.duration_s, record=tmp, elf=elf, overwrite=True, profile=run.profile,
+                        io=run.io)
     try:
         result = Session(cfg).run()
         if not result.ok:                 # a golden file is a passing session, or nothing
@@ -110,7 +117,7 @@ def make_golden(run: GoldenRun, out_dir: Path, elf: Path) -> dict:
         meta = {"flash_bytes": str(sizes["flash_bytes"]), "sram_static_bytes": str(sizes["sram_static_bytes"]),
                 "firmware_file": portable_path(elf), "command": "hil golden --out " + portable_path(out_dir),
                 "scenario": run.scenario, "controller": run.controller, "duration_s": f"{run.duration_s:g}",
-                "profile": run.profile}
+                "profile": run.profile, "io": run.io}
         from ..record.foxglove import TOPICS as FOXGLOVE_TOPICS
 
         # a golden file is a test case for check and replay: the Foxglove views (derived from the
@@ -128,20 +135,22 @@ def make_golden(run: GoldenRun, out_dir: Path, elf: Path) -> dict:
 
 def run(args) -> int:
     from ..errors import ConfigError
+    from ..paths import ROBOT_ELF
     from ..session import DEFAULT_ELF
 
-    elf = Path(args.firmware or DEFAULT_ELF)
-    if not elf.exists():
-        raise ConfigError(f"firmware ELF {elf} not found", "build it with 'make build' (or pass --firmware)")
     runs = [r for r in GOLDEN_RUNS if args.only is None or args.only in r.name]
     if not runs:
         raise ConfigError(f"--only {args.only!r} matches none of {', '.join(r.name for r in GOLDEN_RUNS)}",
                           "give part of one of those names")
+    elfs = {"serial": Path(args.firmware or DEFAULT_ELF), "pins": Path(args.robot_firmware or ROBOT_ELF)}
+    for io, flag in (("serial", "--firmware"), ("pins", "--robot-firmware")):
+        if any(r.io == io for r in runs) and not elfs[io].exists():
+            raise ConfigError(f"firmware ELF {elfs[io]} not found", f"build it with 'make build' (or pass {flag})")
     written = []
     for r in runs:
         if args.duration:
             r = replace(r, duration_s=args.duration)
-        d = make_golden(r, args.out, elf)
+        d = make_golden(r, args.out, elfs[r.io])
         written.append(d)
         if not args.json:
             print(f"wrote {d['file']}: {d['bytes']} B, {d['steps']} steps, rms position error "

@@ -10,7 +10,8 @@ from hil.check import CheckConfig, run_check
 
 ROOT = Path(__file__).resolve().parents[3]
 GOLDEN_DIR = ROOT / "recordings" / "golden"
-NAMES = ("rect-h2", "rect-ah2", "field-h2", "field-ah2", "field-ah2-robot")
+NAMES = ("rect-h2", "rect-ah2", "field-h2", "field-ah2", "field-ah2-robot", "field-ah2-robot-pins")
+STEPS = {"field-ah2-robot-pins": 700}       # 7 s (the pin traffic); the others 20 s
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -24,7 +25,7 @@ def test_golden_file_is_small_and_complete(name):
     rec = open_recording(path)
     assert not rec.truncated
     assert rec.metadata["hil.golden"]["flash_bytes"].isdigit()
-    assert rec.summary()["/mavlink/rx/HIL_ACTUATOR"].count >= 2000
+    assert rec.summary()["/mavlink/rx/HIL_ACTUATOR"].count >= STEPS.get(name, 2000)
 
 
 @pytest.mark.parametrize("name, until_s", [("rect-ah2", None), ("field-ah2", 8.0)])
@@ -67,3 +68,24 @@ def test_cli_exit_code_matches_report(avr_elf, capsys):
     assert report["exit_code"] in (0, 1) and set(report["regressions"]) <= {"budget"}
     assert report["figures"]["resources"]["flash_bytes"] > 0
     assert report["figures"]["run"]["actuators"] == 401       # frames at 0, 10 ms, ..., 4 s
+
+
+def test_fresh_robot_build_passes_against_pins_golden(robot_elf):
+    """The pins-mode golden (the robot board's build, its drivers on pins) replayed into a fresh robot
+    build: the same pin requests at the same cycles, so numerics against the reference on the board's
+    own readings (HIL_BOARD_SENSORS), step and loop cycles to the cycle, the pins-mode budget, and
+    the closed-loop tracking in pins mode all hold."""
+    from hil.record import open_recording
+
+    golden = GOLDEN_DIR / "field-ah2-robot-pins.mcap"
+    rec = open_recording(golden)
+    assert rec.metadata["hil.session"]["io"] == "pins"
+    assert rec.summary()["/mavlink/rx/HIL_BOARD_SENSORS"].count == STEPS["field-ah2-robot-pins"]
+    rep = run_check(CheckConfig(file=golden, firmware=robot_elf, baseline=golden))
+    assert rep.exit_code == 0, [(i.name, i.value, i.limit) for i in rep.failed]
+    judged = {i.name: i for i in rep.items if not i.skipped}
+    assert judged["numerics.torque.max_abs"].value < 1e-4
+    assert judged["budget.step_cycles"].limit == 29600          # [timing.budget_pins."100"]
+    assert judged["timing.step_cycles_max_vs_baseline"].value == rep.baseline_figures["timing"]["step_cycles_max"]
+    assert "tracking.rms_position_error_m_vs_baseline" in judged
+
