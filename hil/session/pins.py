@@ -1,7 +1,8 @@
 """`hil run --io pins`: the robot's parts on the firmware's pins under simavr (issue 20).
 
-``PinRig`` declares the robot board's pins to the bridge from firmware/boards/robot/pinmap.toml,
-sends each period's encoder edges (with their cycles) and the state of the reactive parts (the range
+``PinRig`` declares the robot board's pins to the bridge from firmware/boards/robot/pinmap.toml and the
+parts' state at the start pose, both at cycle 0 before the firmware runs (so its boot-time pings and IMU
+set-up find real parts), then sends each period's encoder edges (with their cycles) and the state of the reactive parts (the range
 each ranger will echo, the IMU registers latched at the period's start, the battery at the ADC pin),
 and reads back what the firmware did (OCR and TCCR writes, IN1/IN2, TRIG pulses, TWI transfers).
 Every request and every reply crosses the recorder (/pins/in, /pins/out) with its cycle, so
@@ -154,6 +155,18 @@ class PinRig:
                 edges.append((c, self.enc[w][ch], level))
         self.counts = list(counts)
         self.events_in += len(edges)
+        data = P.encode_edges(edges) + self._state(c0, imu_regs, ranges_um, battery_pin_mv, imu_nak)
+        self._record(PINS_IN, data, cycle)
+        self.client.request(data, flush=False)
+
+    def send_state(self, cycle: int, imu_regs: bytes, ranges_um: list[int | None], battery_pin_mv: int) -> None:
+        """The reactive parts' state alone (no edges), e.g. at power-on: what the firmware's first pings,
+        IMU reads and conversions find before the first period's inputs."""
+        data = P.encode_edges([]) + self._state(cycle, imu_regs, ranges_um, battery_pin_mv, self.imu_nak)
+        self._record(PINS_IN, data, cycle)
+        self.client.request(data, flush=False)
+
+    def _state(self, c0: int, imu_regs: bytes, ranges_um, battery_pin_mv: int, imu_nak: bool) -> bytes:
         st = P.StateRecords()
         for j, r in zip(self.rangers, ranges_um):
             st.range_um(j, P.RANGE_TIMEOUT if r is None else r)
@@ -162,9 +175,7 @@ class PinRig:
         if imu_nak != self.imu_nak:                    # sent when it changes
             st.imu_nak(imu_nak)
             self.imu_nak = imu_nak
-        data = P.encode_edges(edges) + st.encode()
-        self._record(PINS_IN, data, cycle)
-        self.client.request(data, flush=False)
+        return st.encode()
 
     # -- outputs -----------------------------------------------------------
     def collect(self, cycle: int) -> list[P.PinEvent]:
@@ -241,12 +252,21 @@ class PinWorld:
         """No HIL_RANGES in pins mode: the firmware fires its rangers and times their echoes itself."""
         return None
 
+    def power_on(self) -> None:
+        """Before the firmware runs a cycle: the parts' state at the start pose (ranges, IMU, battery), so
+        its boot-time pings, IMU set-up and first reads find the robot as it stands."""
+        frame, regs, ranges, pin_mv = self._parts(self.world, self.world._robot)
+        self.rig.send_state(self.link.cycle, regs, ranges, pin_mv)
+
+    def _parts(self, w, side):
+        """The parts' models now: (frame, BNO055 registers, ranges to echo, battery pin mV)."""
+        frame = dict(w.sensor_frame())
+        regs = S.bno055_registers(frame["acc"], frame["gyro_z"], frame["heading"], self._acc_g, self._gyro_dps)
+        return frame, regs, self._ranges(side, w), S.battery_pin_mv(frame["battery_mv"], self.rig.map.divider)
+
     def sensor_frame(self) -> dict:
         w, side, rig, link = self.world, self.world._robot, self.rig, self.link
-        frame = dict(w.sensor_frame())                  # the parts' models at t_k
-        regs = S.bno055_registers(frame["acc"], frame["gyro_z"], frame["heading"], self._acc_g, self._gyro_dps)
-        ranges = self._ranges(side, w)
-        pin_mv = S.battery_pin_mv(frame["battery_mv"], self.rig.map.divider)
+        frame, regs, ranges, pin_mv = self._parts(w, side)     # the parts' models at t_k
         psi0 = list(side.plant.psi)
         c0 = link.cycle                                 # the control instant t_k, as the bridge reached it
         t = w.time_s
@@ -294,5 +314,7 @@ def open_pin_world(world, link, recorder=None, pinmap: Path = PINMAP, faults=())
         raise ConfigError("--io pins needs the robot profile (motors with PWM duties)", "add --profile robot")
     rig = PinRig(link._client, PinMap.load(pinmap), link.freq, prof.ranger.us_per_cm, prof.ranger.timeout_s,
                  recorder=recorder, cycles_to_ns=link.cycles_to_ns, cycle=link.cycle)
-    return PinWorld(world, rig, link, tuple(PinFault.parse(f) for f in faults))
+    pins = PinWorld(world, rig, link, tuple(PinFault.parse(f) for f in faults))
+    pins.power_on()
+    return pins
 

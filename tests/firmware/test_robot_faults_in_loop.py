@@ -11,7 +11,7 @@ from helpers.firmware import BUILD, build_firmware
 
 ROBOT_ELF = BUILD / "robot" / "mecanum_hil_robot.elf"
 SENSOR_FAULT = 128
-STARTUP_US = 100_000        # before the rig declares the parts (see test_robot_in_loop.py)
+STARTUP_US = 0              # from the first step: the parts are declared before boot (test_robot_in_loop.py)
 FAULT_US = 700_000
 
 

@@ -1,6 +1,7 @@
 """The robot board's ELF in the loop (hil run --io pins, robot profile): its drivers read the rig's encoder
 edges, rangers, BNO055 and battery on their pins and drive the motors by PWM; the session passes its verdict,
-the firmware names its board, commands duties, and reports no sensor fault once the rig has declared its parts."""
+the firmware names its board, commands duties, and reports no sensor fault in any step (the parts are
+declared, with their state, before it boots)."""
 from __future__ import annotations
 
 import shutil
@@ -11,8 +12,8 @@ from helpers.firmware import BUILD, build_firmware
 
 ROBOT_ELF = BUILD / "robot" / "mecanum_hil_robot.elf"
 SENSOR_FAULT = 128
-STARTUP_US = 100_000     # the rig declares the parts after the handshake: the first set of pings (and the
-                         # IMU's boot writes) may fall before that and are reported as faults
+STARTUP_US = 0           # the rig declares the parts and their state before the firmware boots: no step
+                         # reports a fault without a fault, the first included
 
 
 @pytest.fixture(scope="module")

@@ -117,3 +117,19 @@ def test_bad_pin_fault_is_refused():
         SessionConfig(target="sim", profile="robot", io="pins", pin_faults=["encoder_stuck:7"]).validate(ParamTable.load())
     with pytest.raises(ConfigError, match="needs --io pins"):
         SessionConfig(target="sim", profile="robot", pin_faults=["imu_nak"]).validate(ParamTable.load())
+
+
+def test_parts_are_declared_with_their_state_before_boot(pins_recording):
+    """The pin declaration and the parts' state (ranges at the start pose, IMU, battery) go to the bridge at
+    cycle 0, before the firmware runs: no step reports a fault, the first included, and the rangers'
+    first set (pinged during the handshake) holds the ranges at the start pose, as the next set does
+    (the robot still at rest), not the no-echo reading of parts not yet told their state."""
+    path, _ = pins_recording
+    rec = open_recording(path)
+    heads = [(c, d[:1]) for c, d in read_pin_records(rec)[:2]]
+    assert heads == [(0, b"G"), (0, b"S")]
+    act = [m for _, _, _, m in rec.iter_messages(["/mavlink/rx/HIL_ACTUATOR"])]
+    assert len(act) == 200 and not any(a["status"] & SENSOR_FAULT for a in act)
+    sets = [m for _, _, _, m in rec.iter_messages(["/mavlink/rx/HIL_BOARD_SENSORS"]) if m["flags"] & 1]
+    assert sets[0]["time_us"] == 0 and sets[1]["time_us"] <= 100_000
+    assert list(sets[0]["range_mm"]) == list(sets[1]["range_mm"]) and 65535 not in sets[0]["range_mm"]
