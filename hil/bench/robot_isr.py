@@ -5,7 +5,10 @@ twice from power-on, once without and once with edges, so every other interrupt 
 schedule) is identical in both and the difference in awake cycles (cycles less the bridge's sleep counter)
 is the edges' own cost, return to sleep included. simavr enters an interrupt in 0 cycles (the chip: 5, and
 5 more from sleep: firmware/boards/robot/PINMAP.md). Losses: all four wheels with edges in phase at a
-shrinking spacing until robot_enc_lost moves or a count is off.
+shrinking spacing until robot_enc_lost moves or a count is off. Worst-case latency: the bridge's --irq-off
+tracks the longest stretch run with interrupts disabled (an ISR included), idle and with four wheels at
+top speed (the latency an edge can meet; no link traffic, so the rangers' and the IMU's transfers of a
+session are not in it).
 """
 
 from __future__ import annotations
@@ -38,9 +41,9 @@ def _symbol(elf: Path, name: str) -> int:
 class _Robot:
     """The robot ELF under the bridge with its eight encoder inputs declared, driven low."""
 
-    def __init__(self, elf: Path):
+    def __init__(self, elf: Path, extra_args: tuple[str, ...] = ()):
         enc = tomllib.loads(PINMAP.read_text())["encoder"]
-        self.br = BridgeClient(BridgeConfig(elf=elf))
+        self.br = BridgeClient(BridgeConfig(elf=elf, extra_args=extra_args))
         cfg = P.PinConfig()
         self.ids = [(cfg.driven_input(a, 0), cfg.driven_input(b, 0)) for a, b in zip(enc["a"], enc["b"])]
         P.configure(self.br, cfg)
@@ -108,6 +111,25 @@ def _loss_onset(elf: Path, wheels: int, n: int = 400) -> tuple[int, int | None]:
     return lost_at, clean
 
 
+def irq_off_max(elf: Path, wheels: int, span: int = F_CPU_HZ // 2) -> tuple[int, int]:
+    """(cycles, flash byte address) of the longest interrupts-off stretch over ``span`` cycles after
+    board_init, with ``wheels`` wheels turning at top speed (edges staggered by 37 cycles per wheel)."""
+    rig = _Robot(elf, ("--irq-off",))
+    try:
+        spacing = F_CPU_HZ / (TOP_RPM / 60.0 * COUNTS_PER_TURN)
+        edges = []
+        for w in range(wheels):
+            edges += _wheel_edges(rig.ids[w], START + 37 * w, spacing, int(span / spacing))
+        rig.br.run(START)
+        rig.br.irq_off()                          # board_init's own stretches are not the running board's
+        if edges:
+            rig.br.request(P.encode_edges(sorted(edges)), flush=False)
+        rig.br.run(START + span + 10_000)
+        return rig.br.irq_off()
+    finally:
+        rig.close()
+
+
 def measure_robot_isr(elf: Path = ROBOT_ELF) -> dict:
     """Awake cycles per A and B edge, CPU share at the motors' top speed, first losses (per-wheel edges/s)."""
     a = _per_edge(elf, 0)
@@ -116,7 +138,10 @@ def measure_robot_isr(elf: Path = ROBOT_ELF) -> dict:
     lost1, clean1 = _loss_onset(elf, 1)
     lost4, clean4 = _loss_onset(elf, 4)
     rate = lambda s: F_CPU_HZ / s if s else None  # noqa: E731
-    return {"robot_enc_edge_a_cycles": a, "robot_enc_edge_b_cycles": b, "robot_top_edges_per_s": top,
+    idle, _ = irq_off_max(elf, 0)
+    busy, busy_pc = irq_off_max(elf, 4)
+    return {"robot_irq_off_idle_cycles": idle, "robot_irq_off_top_cycles": busy, "robot_irq_off_top_pc": busy_pc,
+            "robot_enc_edge_a_cycles": a, "robot_enc_edge_b_cycles": b, "robot_top_edges_per_s": top,
             "robot_enc_cpu_at_top": top * (a + b) / 2 / F_CPU_HZ,
             "robot_enc_lossless_rate_1": rate(clean1), "robot_enc_loss_rate_1": rate(lost1),
             "robot_enc_lossless_rate_4": rate(clean4), "robot_enc_loss_rate_4": rate(lost4)}

@@ -238,6 +238,12 @@ def _robot_figures(cfg: BenchConfig, fig, notes: list[str]) -> None:
             f"{'s' if n > 1 else ''}, edges in phase)", r[f"robot_enc_lossless_rate_{n}"], "edges/s",
             f"spacings down to the first loss (robot_enc_lost or a count off), first loss at "
             f"{r[f'robot_enc_loss_rate_{n}'] or 0:.0f} edges/s", r["robot_top_edges_per_s"] / 4, HIGHER, "robot")
+    where = f"longest from flash 0x{r['robot_irq_off_top_pc']:x}"
+    for key, load in (("idle", "no edges"), ("top", "four wheels at 100 rpm")):
+        fig(f"robot_irq_off_{key}_cycles", f"robot: worst-case interrupt latency, {load} (longest interrupts-off "
+            "stretch)", r[f"robot_irq_off_{key}_cycles"], "cycles",
+            f"the bridge's --irq-off over 0.5 s after board_init, no link traffic; {where} (+5 entry on the chip)",
+            None, LOWER, "robot")
 
 
 def _load_avg() -> float | None:

@@ -129,6 +129,14 @@ class BridgeClient:
         self._expect(tag, b"p")
         return self._read(count)
 
+    def irq_off(self) -> tuple[int, int]:
+        """(cycles, flash byte address) of the longest stretch run with interrupts disabled since the last
+        call (a bridge started with --irq-off; (0, 0) without it), then the figure starts again."""
+        self._send(b"L")
+        tag, cycles, pc = struct.unpack("<cQI", self._read(13))
+        self._expect(tag, b"l")
+        return cycles, pc
+
     def poke(self, addr: int, data: bytes) -> None:
         """Write bytes into SRAM at addr (no reply)."""
         self._send(struct.pack("<cHH", b"W", addr, len(data)) + bytes(data), flush=False)

@@ -12,7 +12,8 @@ AVRCC  := avr-gcc
 AVRFLAGS := -mmcu=atmega2560 -DF_CPU=16000000UL -Os -g -Wall -std=gnu99
 
 BRIDGE := $(OUT)/simavr_bridge
-TESTFW := $(OUT)/testfw_echo.elf $(OUT)/testfw_rxstamp.elf $(OUT)/testfw_notick.elf $(OUT)/testfw_wake.elf $(OUT)/testfw_pins.elf
+TESTFW := $(OUT)/testfw_echo.elf $(OUT)/testfw_rxstamp.elf $(OUT)/testfw_notick.elf $(OUT)/testfw_wake.elf $(OUT)/testfw_pins.elf \
+          $(OUT)/testfw_irqoff.elf
 
 all: $(BRIDGE) $(TESTFW)
 
@@ -32,6 +33,9 @@ $(OUT)/testfw_wake.elf: testfw/echo.c | $(OUT)
 	$(AVRCC) $(AVRFLAGS) -DRX_STAMP -DWAKE_PERIOD=48 -o $@ $<
 
 $(OUT)/testfw_pins.elf: testfw/pins.c | $(OUT)
+	$(AVRCC) $(AVRFLAGS) -o $@ $<
+
+$(OUT)/testfw_irqoff.elf: testfw/irqoff.c | $(OUT)
 	$(AVRCC) $(AVRFLAGS) -o $@ $<
 
 $(OUT):

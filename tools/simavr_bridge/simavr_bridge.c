@@ -69,8 +69,29 @@ typedef struct {
   uint64_t *pc_cycles;  /* --profile: awake cycles per flash word, NULL when off */
   uint64_t pc_sleep;    /* --profile: cycles asleep */
   uint32_t pc_words;
-  int per_instruction;  /* --per-instruction, --count-calls or --profile: avr_run executes one instruction */
+  int per_instruction;  /* --per-instruction, --count-calls, --profile or --irq-off: one instruction per avr_run */
+  int irq_off;          /* --irq-off: track the longest stretch run with interrupts disabled (request 'L') */
+  int off_on;           /* in such a stretch now */
+  uint64_t off_since, off_max;
+  uint32_t off_pc, off_max_pc; /* byte address of the stretch's first instruction */
 } bridge_t;
+
+/* --irq-off: after each instruction, is the CPU running with SREG.I clear? A stretch runs from the end of
+ * the instruction that cleared I (CLI, or an interrupt's entry: 0 cycles in simavr, 5 on the chip) to the
+ * end of the one that set it again (SEI, RETI): the longest time an interrupt can wait. A run that slept
+ * ends any stretch before the SLEEP and starts one at the wake-up's vector (sleeping is not running
+ * with interrupts off). */
+static void irq_off_close(bridge_t *br, uint64_t end) {
+  if (br->off_on && end - br->off_since > br->off_max) br->off_max = end - br->off_since, br->off_max_pc = br->off_pc;
+  br->off_on = 0;
+}
+
+static void irq_off_step(bridge_t *br, avr_t *avr, uint64_t c0, int state, int slept) {
+  const int off = !avr->sreg[S_I] && state == cpu_Running;
+  if (slept) irq_off_close(br, c0);
+  if (off && !br->off_on) br->off_on = 1, br->off_since = avr->cycle, br->off_pc = avr->pc;
+  if (!off) irq_off_close(br, avr->cycle);
+}
 
 static void die_usage(const char *msg, const char *arg) {
   fprintf(stderr, "simavr_bridge: %s%s\n", msg, arg ? arg : "");
@@ -287,7 +308,9 @@ static void run_to(bridge_t *br, uint64_t target, uint32_t idle_stop) {
     uint32_t prev_pc = avr->pc;
     uint64_t prev_cycle = 0, prev_sleep = 0;
     if (br->pc_cycles) prev_cycle = avr->cycle, prev_sleep = sleep_cycles; /* --profile only */
+    const uint64_t c_start = avr->cycle, s_start = sleep_cycles;
     int state = avr_run(avr); /* to the next timer or interrupt (one instruction if per_instruction) */
+    if (br->irq_off) irq_off_step(br, avr, c_start, state, sleep_cycles != s_start);
     if (br->calls.n) count_calls_step(&br->calls, avr, prev_pc);
     if (br->pc_cycles) profile_charge(br, prev_pc, avr->cycle - prev_cycle, sleep_cycles - prev_sleep);
     if (state == cpu_Done || state == cpu_Crashed) break;
@@ -390,7 +413,7 @@ static unsigned long parse_number(const char *s, const char *what) {
 
 static const char usage[] =
     "usage: simavr_bridge [--mcu atmega2560] [--freq 16000000] [--baud 500000] [--count-calls ADDR[,ADDR...]]\n"
-    "                     [--profile OUT.txt] [--per-instruction] FILE.elf";
+    "                     [--profile OUT.txt] [--per-instruction] [--irq-off] FILE.elf";
 
 /* --profile: at exit, one line per flash byte address that ran ("0x%05x cycles"), after "sleep N". */
 static void write_profile(const bridge_t *br, const char *path) {
@@ -408,7 +431,7 @@ static void write_profile(const bridge_t *br, const char *path) {
 int main(int argc, char **argv) {
   const char *mcu = "atmega2560", *path = NULL, *count_calls = NULL, *profile = NULL;
   unsigned long freq = 16000000, baud = 500000;
-  int per_instruction = 0;
+  int per_instruction = 0, irq_off = 0;
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "--mcu") && i + 1 < argc) mcu = argv[++i];
     else if (!strcmp(argv[i], "--freq") && i + 1 < argc) freq = parse_number(argv[++i], "--freq");
@@ -416,6 +439,7 @@ int main(int argc, char **argv) {
     else if (!strcmp(argv[i], "--count-calls") && i + 1 < argc) count_calls = argv[++i];
     else if (!strcmp(argv[i], "--profile") && i + 1 < argc) profile = argv[++i];
     else if (!strcmp(argv[i], "--per-instruction")) per_instruction = 1;
+    else if (!strcmp(argv[i], "--irq-off")) irq_off = 1;
     else if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
       puts(usage);
       return 0;
@@ -455,7 +479,8 @@ int main(int argc, char **argv) {
   static bridge_t br;
   br.avr = avr;
   br.calls.active = -1;
-  br.per_instruction = per_instruction || count_calls || profile; /* their hooks look after every instruction */
+  br.irq_off = irq_off;
+  br.per_instruction = per_instruction || count_calls || profile || irq_off; /* their hooks look after every instruction */
   if (count_calls) parse_count_calls(&br.calls, count_calls);
   if (profile) {
     br.pc_words = (avr->flashend + 1u) / 2u;
@@ -532,6 +557,13 @@ int main(int argc, char **argv) {
         read_exact(avr->data + addr, n, op);
         break;
       }
+      case 'L': /* --irq-off: longest interrupts-off stretch since the last 'L' (0 without it), then reset */
+        put_u8(&br.reply, 'l');
+        put_le(&br.reply, br.off_max, 8);
+        put_le(&br.reply, br.off_max_pc, 4);
+        flush_reply(&br);
+        br.off_max = 0, br.off_max_pc = 0;
+        break;
       case 'C': /* call counts of --count-calls (n = 0 without it) */
         reply_counts(&br);
         break;

@@ -1,6 +1,7 @@
 """hil.bench.robot_isr on the robot ELF under the real bridge's pins: the encoders' interrupt load is that of
 small ISRs, the robot's top speed loses no count with all four wheels' edges in phase, and the loss onset it
-reports is a real loss (the spacing just below the lossless one)."""
+reports is a real loss (the spacing just below the lossless one); the worst-case interrupt latency (the
+longest interrupts-off stretch) is shorter than a wheel's edge spacing at top speed."""
 from __future__ import annotations
 
 import pytest
@@ -30,3 +31,12 @@ def test_no_count_lost_at_the_robots_speeds(figures):
     assert figures["robot_enc_lossless_rate_1"] >= figures["robot_enc_lossless_rate_4"]
     for n in (1, 4):
         assert figures[f"robot_enc_loss_rate_{n}"] > figures[f"robot_enc_lossless_rate_{n}"]
+
+
+def test_worst_latency_is_shorter_than_an_edge_spacing_at_top_speed(figures):
+    """An edge that arrives at the start of the longest interrupts-off stretch is still served before the
+    same wheel's next edge at 100 rpm (a lost count needs two edges within it)."""
+    spacing = 16_000_000 / (figures["robot_top_edges_per_s"] / 4)
+    assert 0 < figures["robot_irq_off_idle_cycles"] <= figures["robot_irq_off_top_cycles"] < spacing
+    assert figures["robot_irq_off_top_pc"] > 0
+

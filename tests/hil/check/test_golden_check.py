@@ -85,7 +85,7 @@ def test_fresh_robot_build_passes_against_pins_golden(robot_elf):
     assert rep.exit_code == 0, [(i.name, i.value, i.limit) for i in rep.failed]
     judged = {i.name: i for i in rep.items if not i.skipped}
     assert judged["numerics.torque.max_abs"].value < 1e-4
-    assert judged["budget.step_cycles"].limit == 29600          # [timing.budget_pins."100"]
+    assert judged["budget.step_cycles"].limit == 24400          # [timing.budget_pins."100"]
     assert judged["timing.step_cycles_max_vs_baseline"].value == rep.baseline_figures["timing"]["step_cycles_max"]
     assert "tracking.rms_position_error_m_vs_baseline" in judged
 
