@@ -70,3 +70,15 @@ def test_live_twin_agrees_in_pins_mode(pins_recording):
     rec = open_recording(path)
     live = [m for _, _, _, m in rec.iter_messages(["/reference/step"])]
     assert live == reference_outputs(read_tx_records(rec), read_board_sensors(rec))
+
+
+def test_replay_into_the_reference_uses_the_board_readings(pins_recording, tmp_path):
+    """`hil replay --target reference` of a pins recording gives the session's own /reference/step."""
+    from hil.replay import ReplayConfig, replay
+
+    path, _ = pins_recording
+    out = tmp_path / "ref.mcap"
+    replay(ReplayConfig(source=path, target="reference", out=out))
+    steps = [m for _, _, _, m in open_recording(out).iter_messages(["/reference/step"])]
+    assert len(steps) == STEPS
+    assert steps == [m for _, _, _, m in open_recording(path).iter_messages(["/reference/step"])]
