@@ -33,7 +33,8 @@ def session_config_of(run: RunData, elf: Path, until_s: float | None, record: Pa
                          rate_hz=num("rate_hz", float, 100.0), baud=num("baud", int, DEFAULT_BAUD),
                          duration_s=duration, seed=num("seed", int, 1), elf=elf, record=record,
                          params=params, float64_twin=False, profile=m.get("profile") or "paper",
-                         robot_toml=Path(m["robot_toml"]) if m.get("robot_toml") not in (None, "", "None") else None)
+                         robot_toml=None if m.get("robot_toml") in (None, "", "None") else Path(m["robot_toml"]),
+                         io=m.get("io") or "serial")
 
 
 def closed_loop_tracking(src: RunData, elf: Path, until_s: float | None, notes: list[str]) -> dict:
