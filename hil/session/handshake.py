@@ -40,6 +40,18 @@ def handshake(port, table, recorder=None) -> FirmwareIdentity:
             f"firmware version {ident.version_str} does not match the rig's "
             f"{fw_want // 10000}.{fw_want // 100 % 100}.{fw_want % 100}",
             "flash the firmware built from this checkout")
+    if getattr(cfg, "io", "serial") == "pins" and ident.board != "robot":
+        # a board that reads its sensors from the frames would run a pins session without reading a pin
+        raise HandshakeError(
+            f"--io pins needs the robot board's firmware (its drivers read the pins); board {ident.board!r} answered",
+            "use --firmware build/robot/mecanum_hil_robot.elf (make build), or --io serial for this firmware")
+    if getattr(cfg, "io", "serial") == "serial" and ident.board == "robot":
+        # the robot board steps on what its pins read, not on the frames' sensor values: the loop would
+        # close around parts nobody drives
+        raise HandshakeError(
+            "the robot board's firmware reads its sensors on its pins, which --io serial does not drive",
+            "run it with --io pins --target sim --profile robot, or use the serial board's firmware "
+            "(build/avr/mecanum_hil.elf)")
     if recorder is not None:
         recorder.metadata("hil.firmware", {
             "board": ident.board, "fw_version": ident.version_str, "build_id": f"0x{ident.build_id:08x}",

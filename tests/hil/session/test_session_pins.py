@@ -133,3 +133,27 @@ def test_parts_are_declared_with_their_state_before_boot(pins_recording):
     sets = [m for _, _, _, m in rec.iter_messages(["/mavlink/rx/HIL_BOARD_SENSORS"]) if m["flags"] & 1]
     assert sets[0]["time_us"] == 0 and sets[1]["time_us"] <= 100_000
     assert list(sets[0]["range_mm"]) == list(sets[1]["range_mm"]) and 65535 not in sets[0]["range_mm"]
+
+
+def test_pins_session_refuses_a_firmware_that_reads_no_pins(avr_elf, tmp_path):
+    """The serial board's ELF takes its sensors from the frames: in pins mode it would track without
+    reading a pin, so the session fails at the handshake, and an existing recording stays as it was."""
+    from hil.errors import HandshakeError
+
+    rec = tmp_path / "run.mcap"
+    rec.write_bytes(b"an earlier recording")
+    cfg = SessionConfig(target="sim", scenario="field", profile="robot", io="pins", duration_s=1.0, elf=avr_elf,
+                        record=rec, overwrite=True, float64_twin=False)
+    with pytest.raises(HandshakeError, match="robot board"):
+        Session(cfg).run()
+    assert rec.read_bytes() == b"an earlier recording"
+
+
+def test_serial_session_refuses_the_robot_boards_firmware(frozen_robot_elf):
+    """The robot board steps on its pins; over --io serial nothing drives them, so the handshake refuses."""
+    from hil.errors import HandshakeError
+
+    cfg = SessionConfig(target="sim", scenario="field", profile="robot", io="serial", duration_s=1.0,
+                        elf=frozen_robot_elf, float64_twin=False)
+    with pytest.raises(HandshakeError, match="reads its sensors on its pins"):
+        Session(cfg).run()
