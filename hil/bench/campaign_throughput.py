@@ -12,6 +12,8 @@
   alternate 1 and 2 workers side by side, the figure is their median, every round printed with its load
 - campaign_2_workers_cold: the same campaign with its own fresh pool, start-up included (what one
   `hil campaign run --jobs 2` of this size costs a user)
+- campaign_2_workers_full_rect: the issue's example, 1,000 whole rect runs (544 s each, H2 and AH2) with a
+  fresh pool of 2 workers, start-up included (`--full-rect-runs`, 0 leaves it out); its wall time beside it
 
 The machine may be shared: the 1-minute load average is taken with every figure (load_* keys).
 """
@@ -41,7 +43,7 @@ def _load() -> float:
 
 
 def measure(duration_s: float = 60.0, runs: int = 1000, big_n: int = 1000, rounds: int = 2,
-            robot_duration_s: float = 5.0) -> dict:
+            robot_duration_s: float = 5.0, full_rect_runs: int = 0) -> dict:
     """The figures (sim-s per wall-s, start-up in s) and how they were taken, each with its load average."""
     import numba
 
@@ -89,6 +91,12 @@ def measure(duration_s: float = 60.0, runs: int = 1000, big_n: int = 1000, round
                 put(key, statistics.median(rates[w]))
             cold = run_campaign(spec, Path(tmp) / "cold.parquet", [], jobs=2, progress=False)
             put("campaign_2_workers_cold", cold.sim_rate)
+            if full_rect_runs > 0:
+                whole = CampaignSpec(name="bench-full-rect", controller=["h2", "ah2"], uncertainty=[0.2],
+                                     seeds=list(range(max(1, full_rect_runs // 2))))
+                res = run_campaign(whole, Path(tmp) / "full.parquet", [], jobs=2, progress=False)
+                out["full_rect_runs"], out["full_rect_wall_s"] = len(whole.expand()), res.wall_s
+                put("campaign_2_workers_full_rect", res.sim_rate)
     finally:
         for pool in pools.values():
             pool.close()
@@ -103,7 +111,8 @@ LABELS = (("kernel_load_s", "kernel load from numba's cache", "s"),
           ("workers_start_2", "start 2 workers, in parallel", "s"),
           ("campaign_1_worker", "campaign, 1 started worker", "sim-s/wall-s"),
           ("campaign_2_workers", "campaign, 2 started workers", "sim-s/wall-s"),
-          ("campaign_2_workers_cold", "campaign, 2 workers, start-up included", "sim-s/wall-s"))
+          ("campaign_2_workers_cold", "campaign, 2 workers, start-up included", "sim-s/wall-s"),
+          ("campaign_2_workers_full_rect", "1,000 whole rect runs, 2 workers, cold", "sim-s/wall-s"))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -113,9 +122,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--runs", type=int, default=1000, help="runs of the campaign figures (default 1000)")
     p.add_argument("--big-n", type=int, default=1000, help="the largest batch (default 1000)")
     p.add_argument("--rounds", type=int, default=2, help="side-by-side rounds of 1 and 2 workers (default 2)")
+    p.add_argument("--full-rect-runs", type=int, default=1000,
+                   help="whole-rect runs of the cold 2-worker figure (default 1000; 0 leaves it out)")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
-    fig = measure(args.duration, args.runs, args.big_n, max(1, args.rounds))
+    if args.full_rect_runs < 0 or args.runs < 2 or args.big_n < 1 or args.duration <= 0:
+        p.error("--runs must be at least 2, --big-n at least 1, --duration positive, --full-rect-runs >= 0")
+    fig = measure(args.duration, args.runs, args.big_n, max(1, args.rounds), full_rect_runs=args.full_rect_runs)
     if args.json:
         json.dump(fig, sys.stdout, indent=2)
         sys.stdout.write("\n")
@@ -125,9 +138,13 @@ def main(argv: list[str] | None = None) -> int:
     labels = list(LABELS)
     labels.insert(5, (f"batched_n{args.big_n}", f"batched, N = {args.big_n}", "sim-s/wall-s"))
     for key, label, unit in labels:
+        if key not in fig:
+            continue
         v = fig[key]
         text = f"{v:>10.2f}" if unit == "s" else f"{v:>10,.0f}"
         print(f"  {label:<42s} {text} {unit:<13s} load {fig['load_' + key]:.2f}")
+    if "full_rect_wall_s" in fig:
+        print(f"    {fig['full_rect_runs']} whole rect runs in {fig['full_rect_wall_s']:.1f} s of wall time")
     for r in fig["rounds"]:
         print(f"    round: {r['workers']} worker(s) {r['sim_s_per_wall_s']:>10,.0f} sim-s/wall-s in {r['wall_s']:.2f} s, "
               f"load {r['load_avg_1min']:.2f}")

@@ -153,10 +153,13 @@ def run_bench(config: BenchConfig) -> BenchResult:
 
         _step(cfg, "campaign throughput (reference target)")
         ct = campaign_throughput.measure(duration_s=5.0 if cfg.quick else 60.0, runs=20 if cfg.quick else 1000,
-                                         big_n=100 if cfg.quick else 1000, rounds=1 if cfg.quick else 2)
+                                         big_n=100 if cfg.quick else 1000, rounds=1 if cfg.quick else 2,
+                                         full_rect_runs=0 if cfg.quick else 1000)
         big = 100 if cfg.quick else 1000
         for key, label, unit in campaign_throughput.LABELS[:5] + (
                 (f"batched_n{big}", f"batched reference, N = {big}", "sim-s/wall-s"),) + campaign_throughput.LABELS[5:]:
+            if key not in ct:
+                continue
             how = (f"python -m hil.bench.campaign_throughput: rect runs of {ct['duration_s']:g} s, campaigns of "
                    f"{ct['campaign_runs']} runs, {ct['cores']} cores, numba {ct['numba_threads']} threads, "
                    f"load {ct['load_' + key]:.2f}")

@@ -8,7 +8,7 @@ DIR is another checkout of this repository with its own build (``make build``, o
 DIR, then here (this interpreter, each tree's own code, firmware and bridge), so load changes hit
 both alike; a recording path in ARGS gets the tree's name added. Default ARGS: the full rect AH2 run
 with recording (``--target sim --scenario rect --controller ah2 --uncertainty 0.2 --variation const
---record F``). Prints each run's real-time factor, wall time and CPU time (the rig and its bridge, user + sys: on a
+--record F``; a tree with plant profiles gets ``--profile paper`` unless ARGS names one). Prints each run's real-time factor, wall time and CPU time (the rig and its bridge, user + sys: on a
 loaded machine the wall time is mostly waiting for a core, the CPU time much less so), the load average
 before each run, the medians and the ratios new / baseline. Exit 0 when every run passed, 1 if one failed, 2 on bad
 arguments.
@@ -36,9 +36,18 @@ def _load() -> str:
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
+def tree_args(tree: Path, args: list[str]) -> list[str]:
+    """``args`` for ``tree``: a tree that has plant profiles (robot the default of ``hil run``) runs the
+    paper profile unless ARGS names one, so it runs the same robot as a tree from before profiles."""
+    args = list(args)
+    if (tree / "plant" / "profiles.py").exists() and "--profile" not in args:
+        args += ["--profile", "paper"]
+    return args
+
+
 def run_once(tree: Path, args: list[str], tmp: Path, name: str) -> dict:
     """One ``hil run`` in ``tree``; returns its JSON summary plus the wall time measured here."""
-    args = list(args)
+    args = tree_args(tree, args)
     if "--record" in args:
         i = args.index("--record") + 1
         args[i] = str(tmp / f"{name}-{Path(args[i]).name}.mcap")

@@ -245,3 +245,20 @@ def test_campaign_throughput_keys(capsys, avr_elf, bridge_binary):
             "workers_start_1", "workers_start_2", "campaign_1_worker", "campaign_2_workers", "campaign_2_workers_cold")
     for key in keys:
         assert figs[key] > 0, key
+
+
+def test_campaign_throughput_whole_rect_figure(capsys):
+    """The whole-rect cold campaign figure (the issue's 1,000-run example) is measured on as many runs as asked."""
+    from hil.bench import campaign_throughput
+
+    assert campaign_throughput.main(["--runs", "2", "--big-n", "2", "--duration", "1", "--rounds", "1",
+                                     "--full-rect-runs", "2", "--json"]) == 0
+    from plant.world import World, WorldConfig
+
+    rect_s = World(WorldConfig(scenario="rect")).trajectory.duration_s
+    figs = json.loads(capsys.readouterr().out)
+    assert figs["full_rect_runs"] == 2 and rect_s > 500
+    assert figs["campaign_2_workers_full_rect"] == pytest.approx(2 * rect_s / figs["full_rect_wall_s"], rel=1e-3)
+    with pytest.raises(SystemExit) as exc:
+        campaign_throughput.main(["--full-rect-runs", "-1"])
+    assert exc.value.code == 2
