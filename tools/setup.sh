@@ -39,3 +39,7 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$want" ]; then
   "$VENV/bin/python" -m pip install -q -e ".[test]"
   echo "$want" > "$STAMP"
 fi
+
+# simavr built from its Debian source package with -O3 and LTO, for the bridge and the virtual Mega
+# (nothing to do when build/simavr is up to date; on any failure one line, and they link Debian's libsimavr)
+tools/build_simavr.sh "$PWD/build"

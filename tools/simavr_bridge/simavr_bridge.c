@@ -411,9 +411,13 @@ static unsigned long parse_number(const char *s, const char *what) {
   return v;
 }
 
+#ifndef SIMAVR_LIB
+#define SIMAVR_LIB "(not stated by the build)" /* the Makefile says which libsimavr it linked */
+#endif
+
 static const char usage[] =
     "usage: simavr_bridge [--mcu atmega2560] [--freq 16000000] [--baud 500000] [--count-calls ADDR[,ADDR...]]\n"
-    "                     [--profile OUT.txt] [--per-instruction] [--irq-off] FILE.elf";
+    "                     [--profile OUT.txt] [--per-instruction] [--irq-off] [--version] FILE.elf";
 
 /* --profile: at exit, one line per flash byte address that ran ("0x%05x cycles"), after "sleep N". */
 static void write_profile(const bridge_t *br, const char *path) {
@@ -440,7 +444,10 @@ int main(int argc, char **argv) {
     else if (!strcmp(argv[i], "--profile") && i + 1 < argc) profile = argv[++i];
     else if (!strcmp(argv[i], "--per-instruction")) per_instruction = 1;
     else if (!strcmp(argv[i], "--irq-off")) irq_off = 1;
-    else if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
+    else if (!strcmp(argv[i], "--version")) {
+      puts("simavr_bridge: libsimavr " SIMAVR_LIB);
+      return 0;
+    } else if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
       puts(usage);
       return 0;
     } else if (argv[i][0] == '-' || path) die_usage("unexpected argument ", argv[i]);

@@ -555,9 +555,13 @@ static void run_to(board_t *b, uint64_t target) {
   }
 }
 
+#ifndef SIMAVR_LIB
+#define SIMAVR_LIB "(not stated by the build)" /* the Makefile says which libsimavr it linked */
+#endif
+
 static const char usage[] =
     "usage: virtual_mega --flash IMAGE [--bootloader HEX] [--free-run] [--link PATH] [--control SOCKET]\n"
-    "                    [--status FILE]\n"
+    "                    [--status FILE] [--version]\n"
     "An Arduino Mega 2560 under simavr on a pseudo-terminal; prints 'port /dev/pts/N' when ready.\n";
 
 int main(int argc, char **argv) {
@@ -572,7 +576,10 @@ int main(int argc, char **argv) {
     else if (!strcmp(argv[i], "--control") && i + 1 < argc) b.control = argv[++i];
     else if (!strcmp(argv[i], "--status") && i + 1 < argc) b.status = argv[++i];
     else if (!strcmp(argv[i], "--free-run")) b.realtime = 0;
-    else if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
+    else if (!strcmp(argv[i], "--version")) {
+      puts("virtual_mega: libsimavr " SIMAVR_LIB);
+      return 0;
+    } else if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
       fputs(usage, stdout);
       return 0;
     } else die("unexpected argument %s (see --help)", argv[i]);
