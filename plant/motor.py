@@ -12,6 +12,8 @@ import bisect
 import math
 from typing import NamedTuple
 
+from numba import njit
+
 from .profiles import BatteryParams, DriverParams, MotorParams
 
 
@@ -42,13 +44,20 @@ def armature_current(duty: float, omega: float, v_bus: float, m: MotorParams, dr
     Solves I (R + |d| r_drop) = d V_bus - |d| v_drop_0 sgn(I) - Ke omega; no current flows while the
     bridge's threshold drop exceeds the net voltage (the sign assumed and the sign found disagree).
     """
+    return armature_current_c(duty, omega, v_bus, motor_consts(m, drv))
+
+
+@njit(cache=True)
+def armature_current_c(duty: float, omega: float, v_bus: float, mc) -> float:
+    """armature_current with the constants of motor_consts (compiled: plant.robot_kernel's substeps call it)."""
+    R, ke, _kt, _eta, vd0, rd, _lim = mc
     ad = abs(duty)
-    den = m.resistance + ad * drv.r_drop
-    e = duty * v_bus - m.ke * omega
-    i_pos = (e - ad * drv.v_drop_0) / den
+    den = R + ad * rd
+    e = duty * v_bus - ke * omega
+    i_pos = (e - ad * vd0) / den
     if i_pos > 0.0:
         return i_pos
-    i_neg = (e + ad * drv.v_drop_0) / den
+    i_neg = (e + ad * vd0) / den
     return i_neg if i_neg < 0.0 else 0.0
 
 
@@ -91,8 +100,9 @@ def motor_consts(m: MotorParams, drv: DriverParams) -> MotorConsts:
     return MotorConsts(m.resistance, m.ke, m.kt, m.gear_efficiency, drv.v_drop_0, drv.r_drop, drv.current_limit_a)
 
 
+@njit(cache=True)
 def motor_torque(duty: float, omega: float, v_bus: float, mc: MotorConsts) -> float:
-    """Hot path: motor_point(...).torque with the same operations (the integrator's inner loop)."""
+    """Hot path: motor_point(...).torque with the same operations (compiled: the integrator's inner loop)."""
     R, ke, kt, eta, vd0, rd, lim = mc
     ad = abs(duty)
     den = R + ad * rd

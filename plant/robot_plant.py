@@ -19,15 +19,16 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
+import numpy as np
+
+from . import robot_kernel
 from .errors import ConfigError
-from .motor import bus_voltage, motor_consts, motor_point, motor_torque
+from .motor import bus_voltage
 from .params import RobotParams
 from .profiles import RobotProfile
 
-J1 = (-1.0, 1.0, 1.0, -1.0)
-J2 = (-1.0, 1.0, -1.0, 1.0)
 GRAVITY = 9.80665
-SQRT2 = math.sqrt(2.0)
+SQRT2 = robot_kernel.SQRT2
 MAX_LAMBDA_H = 1.5      # largest (estimated) |lambda| h accepted: 500 Hz gives 0.97 and matches 1000 Hz to 1e-4;
 #                       250 Hz (1.9) and a robot without rotor inertia at 500 Hz (3.2) give spurious slip
 
@@ -96,8 +97,9 @@ class RobotPlant:
         self.params = params
         self.k = BodyCoeffs(params, prof)
         check_physics_rate(prof, params, physics_rate_hz)
-        self.mc = motor_consts(prof.motor, prof.driver)
-        self._ivs = 1.0 / (SQRT2 * prof.traction.slip_speed_mps)
+        self._c_for = None                       # the BodyCoeffs the kernel's constants were made for
+        self._ocv_soc = np.array(prof.battery.ocv_soc, dtype=np.float64)
+        self._ocv_v = np.array(prof.battery.ocv_cell_v, dtype=np.float64)
         self.currents = [0.0] * 4
         self.limited = [False] * 4
         # run totals
@@ -125,154 +127,36 @@ class RobotPlant:
     def normal_loads(self) -> tuple[float, float, float, float]:
         """N_i (N): rigid-plate share of the centre of mass at (c, c) plus load transfer of the last
         body-frame acceleration at the centre-of-gravity height (wheels at (+-a, +-a), FL FR RL RR)."""
-        k, h = self.k, self.prof.traction.cog_height_m
-        W = k.Mt * GRAVITY
         # sum N x_i = W c - M a_x h, sum N y_i = W c - M a_y h; N_i = W/4 + (mx x_i + my y_i) / (4 a^2)
-        mx = W * k.com - k.Mt * self.acc_body[0] * h
-        my = W * k.com - k.Mt * self.acc_body[1] * h
-        q = 1.0 / (4.0 * k.a)
-        base = 0.25 * W
-        out = (base + q * (mx + my), base + q * (mx - my), base + q * (-mx + my), base + q * (-mx - my))
-        return tuple(n if n > 0.0 else 0.0 for n in out)  # type: ignore[return-value]
+        return robot_kernel.normal_loads(self._consts(), self.acc_body[0], self.acc_body[1])
 
-    def _deriv(self, th, vx, vy, w, om, duty, vbus, fmax, stuck):
-        """(x'', y'', theta'', psi''_0..3) and the contact forces (tau units, N) at one RK4 stage."""
-        k = self.k
-        wf = self.prof.wheel_friction
-        tc, tv = wf.coulomb_nm, wf.viscous_nms
-        c, s = math.cos(th), math.sin(th)
-        b0 = c * vx + s * vy
-        b1 = c * vy - s * vx
-        Lw = k.L * w
-        r = k.r
-        Is = k.Is
-        ivs = self._ivs
-        f = [0.0] * 4
-        dom = [0.0] * 4
-        tanh = math.tanh
-        mc = self.mc
-        for i in range(4):
-            g = b0 + J1[i] * b1 + J2[i] * Lw
-            fi = fmax[i] * tanh((r * om[i] - g) * ivs)
-            f[i] = fi
-            if not stuck[i]:
-                oi = om[i]
-                tm = motor_torque(duty[i], oi, vbus, mc)
-                if oi > 0.0:
-                    tf = tc + tv * oi
-                elif oi < 0.0:
-                    tf = -tc + tv * oi
-                else:
-                    net = tm - r * fi
-                    tf = math.copysign(tc, net) if net != 0.0 else 0.0
-                dom[i] = (tm - tf - r * fi) / Is
-        fa = f[0] + f[1] + f[2] + f[3]
-        fb = -f[0] + f[1] + f[2] - f[3]
-        ww = k.ml * w * w
-        f0 = c * fa - s * fb + ww * (c - s)
-        f1 = s * fa + c * fb + ww * (s + c)
-        f2 = k.L * (-f[0] + f[1] - f[2] + f[3])
-        ax, ay, aw = k.solve(th, f0, f1, f2)
-        return ax, ay, aw, dom, f
-
-    def _stick_test(self, duty, vbus, fmax, prev_om) -> None:
-        """Karnopp: a wheel at (or through) zero speed holds while |T_motor - r f| <= break-away torque."""
-        k, prof = self.k, self.prof
-        wf = prof.wheel_friction
-        th, vx, vy, w = self.body[2], self.body[3], self.body[4], self.body[5]
-        c, s = math.cos(th), math.sin(th)
-        b0 = c * vx + s * vy
-        b1 = c * vy - s * vx
-        ivs = 1.0 / (SQRT2 * prof.traction.slip_speed_mps)
-        for i in range(4):
-            oi = self.om[i]
-            near = abs(oi) < wf.stick_band_rads or (oi * prev_om[i] < 0.0)
-            if not (self.stuck[i] or near):
-                continue
-            g = b0 + J1[i] * b1 + J2[i] * k.L * w
-            fi = fmax[i] * math.tanh(-g * ivs)
-            net = motor_torque(duty[i], 0.0, vbus, self.mc) - k.r * fi
-            if abs(net) <= wf.breakaway_nm:
-                self.stuck[i] = True
-                self.om[i] = 0.0
-            else:
-                self.stuck[i] = False
+    def _consts(self) -> np.ndarray:
+        """The kernel's constants for the body coefficients in force (made again when they change)."""
+        if self._c_for is not self.k:
+            self._c, self._c_for = robot_kernel.constants(self.k, self.prof, GRAVITY), self.k
+        return self._c
 
     # ---- a control period --------------------------------------------------------------------
     def advance(self, duty: Sequence[float], dt: float) -> None:
-        """Integrate dt (s) with the four duties in [-1, 1] held (substeps of 1 / physics rate)."""
+        """Integrate dt (s) with the four duties in [-1, 1] held (substeps of 1 / physics rate): per substep the
+        bus voltage, normal loads and stick test, the drivers' currents, then RK4 with them held
+        (plant.robot_kernel.advance, compiled; the state goes in and out as one array)."""
         n = max(1, int(round(dt * self.rate)))
         h = dt / n
-        prof = self.prof
-        bat, tr = prof.battery, prof.traction
-        duty = [float(d) for d in duty]
-        for _ in range(n):
-            vbus = bus_voltage(self.soc, self.i_batt, bat)
-            self.v_bus = vbus
-            fmax = [tr.mu * N / SQRT2 for N in self.normal_loads()]
-            prev_om = list(self.om)
-            self._stick_test(duty, vbus, fmax, prev_om)
-            stuck = tuple(self.stuck)
-            # electrical side at the substep start (battery current, energy, current limit)
-            ib, lim_any = 0.0, False
-            p_drv = [0.0, 0.0]
-            for i in range(4):
-                mp = motor_point(duty[i], self.om[i], vbus, prof.motor, prof.driver)
-                p_drv[i // 2] += mp.p_driver
-                self.currents[i] = mp.current
-                self.limited[i] = mp.limited
-                lim_any = lim_any or mp.limited
-                ib += mp.duty_eff * mp.current
-            self.i_batt = ib
-            self.driver_peak_w = max(self.driver_peak_w, p_drv[0], p_drv[1])
-            self.energy_j += vbus * ib * h
-            self.soc -= ib * h / (3600.0 * bat.capacity_ah)
-            if lim_any:
-                self.current_limit_s += h
-            self._rk4(h, duty, vbus, fmax, stuck)
-
-    def _rk4(self, h, duty, vbus, fmax, stuck) -> None:
-        x, y, th, vx, vy, w = self.body
-        om0, psi0 = self.om, self.psi
-        hh = 0.5 * h
-        d = self._deriv
-        a1x, a1y, a1w, k1, f = d(th, vx, vy, w, om0, duty, vbus, fmax, stuck)
-        v2 = (vx + hh * a1x, vy + hh * a1y, w + hh * a1w)
-        om2 = [om0[i] + hh * k1[i] for i in range(4)]
-        a2x, a2y, a2w, k2, _ = d(th + hh * w, v2[0], v2[1], v2[2], om2, duty, vbus, fmax, stuck)
-        v3 = (vx + hh * a2x, vy + hh * a2y, w + hh * a2w)
-        om3 = [om0[i] + hh * k2[i] for i in range(4)]
-        a3x, a3y, a3w, k3, _ = d(th + hh * v2[2], v3[0], v3[1], v3[2], om3, duty, vbus, fmax, stuck)
-        v4 = (vx + h * a3x, vy + h * a3y, w + h * a3w)
-        om4 = [om0[i] + h * k3[i] for i in range(4)]
-        a4x, a4y, a4w, k4, _ = d(th + h * v3[2], v4[0], v4[1], v4[2], om4, duty, vbus, fmax, stuck)
-        h6 = h / 6.0
-        nx = x + h6 * (vx + 2.0 * (v2[0] + v3[0]) + v4[0])
-        ny = y + h6 * (vy + 2.0 * (v2[1] + v3[1]) + v4[1])
-        nth = th + h6 * (w + 2.0 * (v2[2] + v3[2]) + v4[2])
-        nvx = vx + h6 * (a1x + 2.0 * (a2x + a3x) + a4x)
-        nvy = vy + h6 * (a1y + 2.0 * (a2y + a3y) + a4y)
-        nw = w + h6 * (a1w + 2.0 * (a2w + a3w) + a4w)
-        self.psi = [psi0[i] + h6 * (om0[i] + 2.0 * (om2[i] + om3[i]) + om4[i]) for i in range(4)]
-        self.om = [0.0 if stuck[i] else om0[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) for i in range(4)]
-        ax, ay = (nvx - vx) / h, (nvy - vy) / h
-        c, s = math.cos(nth), math.sin(nth)
-        self.acc_world = (ax, ay)
-        self.acc_body = (c * ax + s * ay, -s * ax + c * ay)
-        self.body = (nx, ny, nth, nvx, nvy, nw)
-        # slip bookkeeping (physical slip speed along the roller axis, at the substep end)
-        b0 = c * nvx + s * nvy
-        b1 = c * nvy - s * nvx
-        k = self.k
-        vs = self.prof.traction.slip_speed_mps
-        tot, any_slip = 0.0, False
-        for i in range(4):
-            v = abs(k.r * self.om[i] - (b0 + J1[i] * b1 + J2[i] * k.L * nw)) / SQRT2
-            tot += v
-            any_slip = any_slip or v > vs
-        self.slip_dist_m += 0.25 * tot * h
-        if any_slip:
-            self.slip_time_s += h
+        d0, d1, d2, d3 = (float(d) for d in duty)
+        S = np.array(self.body + tuple(self.psi) + tuple(self.om) + tuple(self.stuck) + tuple(self.currents)
+                     + tuple(self.limited) + (self.soc, self.i_batt, self.v_bus) + self.acc_body + self.acc_world
+                     + (self.energy_j, self.slip_time_s, self.slip_dist_m, self.current_limit_s, self.driver_peak_w),
+                     dtype=np.float64)
+        robot_kernel.advance(S, self._consts(), self._ocv_soc, self._ocv_v, d0, d1, d2, d3, n, h)
+        v = S.tolist()
+        self.body = tuple(v[0:6])
+        self.psi, self.om = v[6:10], v[10:14]
+        self.stuck = [x != 0.0 for x in v[14:18]]
+        self.currents, self.limited = v[18:22], [x != 0.0 for x in v[22:26]]
+        self.soc, self.i_batt, self.v_bus = v[26], v[27], v[28]
+        self.acc_body, self.acc_world = (v[29], v[30]), (v[31], v[32])
+        self.energy_j, self.slip_time_s, self.slip_dist_m, self.current_limit_s, self.driver_peak_w = v[33:38]
 
     # ---- read-outs ---------------------------------------------------------------------------
     def wheel_rates(self) -> tuple[float, float, float, float]:
