@@ -34,14 +34,18 @@ N_S = 38
 N_C = 28
 
 
-def constants(k, prof, gravity: float) -> np.ndarray:
-    """The constants array of a BodyCoeffs k and a RobotProfile (ivs as RobotPlant computes it)."""
+def profile_constants(prof, gravity: float) -> tuple:
+    """The constants after the body's (C_MU on) of a RobotProfile: fixed for a run (ivs as RobotPlant had it)."""
     tr, wf, m, drv, bat = prof.traction, prof.wheel_friction, prof.motor, prof.driver, prof.battery
-    return np.array([k.Mt, k.ml, k.Izz, k.schur, k.L, k.r, k.Is, k.com, k.a,
-                     tr.mu, tr.cog_height_m, 1.0 / (SQRT2 * tr.slip_speed_mps), tr.slip_speed_mps,
-                     wf.coulomb_nm, wf.viscous_nms, wf.stick_band_rads, wf.breakaway_nm,
-                     m.resistance, m.ke, m.kt, m.gear_efficiency, drv.v_drop_0, drv.r_drop, drv.current_limit_a,
-                     float(bat.cells), bat.internal_resistance_ohm, bat.capacity_ah, gravity], dtype=np.float64)
+    return (tr.mu, tr.cog_height_m, 1.0 / (SQRT2 * tr.slip_speed_mps), tr.slip_speed_mps,
+            wf.coulomb_nm, wf.viscous_nms, wf.stick_band_rads, wf.breakaway_nm,
+            m.resistance, m.ke, m.kt, m.gear_efficiency, drv.v_drop_0, drv.r_drop, drv.current_limit_a,
+            float(bat.cells), bat.internal_resistance_ohm, bat.capacity_ah, gravity)
+
+
+def constants(k, fixed: tuple) -> np.ndarray:
+    """The constants array of a BodyCoeffs k (they change with the true parameters) and profile_constants."""
+    return np.array((k.Mt, k.ml, k.Izz, k.schur, k.L, k.r, k.Is, k.com, k.a) + fixed, dtype=np.float64)
 
 
 @njit(cache=True)

@@ -79,11 +79,40 @@ def check_physics_rate(prof: RobotProfile, params: RobotParams, rate_hz: float) 
                           f"{lam:.0f} 1/s; set [physics] rate_hz >= {math.ceil(lam / MAX_LAMBDA_H)}")
 
 
+def _vector(lo: int, n: int, kind, doc: str) -> property:
+    """An attribute over S[lo:lo + n]: a tuple, a list, or (kind bool) a list of flags stored as 1.0 / 0.0."""
+    hi = lo + n
+    if kind is bool:
+        def get(self):
+            return [x != 0.0 for x in self._S[lo:hi].tolist()]
+    elif kind is tuple:
+        def get(self):
+            return tuple(self._S[lo:hi].tolist())
+    else:
+        def get(self):
+            return self._S[lo:hi].tolist()
+
+    def put(self, value) -> None:
+        self._S[lo:hi] = [float(v) for v in value]
+    return property(get, put, doc=doc)
+
+
+def _scalar(i: int, doc: str) -> property:
+    """An attribute over S[i] (a Python float)."""
+    def get(self) -> float:
+        return float(self._S[i])
+
+    def put(self, value: float) -> None:
+        self._S[i] = value
+    return property(get, put, doc=doc)
+
+
 class RobotPlant:
     """Integrates the robot profile's physics; advance(duty4, dt) with the four duties held."""
 
     def __init__(self, prof: RobotProfile, params: RobotParams, pose: Sequence[float], physics_rate_hz: float):
         self.prof = prof
+        self._S = np.zeros(robot_kernel.N_S)     # the whole state (robot_kernel.S_*): the attributes below read it
         self.rate = physics_rate_hz
         self.body = (float(pose[0]), float(pose[1]), float(pose[2]), 0.0, 0.0, 0.0)
         self.psi = [0.0, 0.0, 0.0, 0.0]
@@ -97,17 +126,12 @@ class RobotPlant:
         self.params = params
         self.k = BodyCoeffs(params, prof)
         check_physics_rate(prof, params, physics_rate_hz)
+        self._fixed = robot_kernel.profile_constants(prof, GRAVITY)
         self._c_for = None                       # the BodyCoeffs the kernel's constants were made for
         self._ocv_soc = np.array(prof.battery.ocv_soc, dtype=np.float64)
         self._ocv_v = np.array(prof.battery.ocv_cell_v, dtype=np.float64)
-        self.currents = [0.0] * 4
-        self.limited = [False] * 4
-        # run totals
-        self.energy_j = 0.0                      # drawn from the battery
-        self.slip_time_s = 0.0                   # time with any wheel beyond the creep (|v_slip| > v_s)
-        self.slip_dist_m = 0.0                   # integral of mean |slip speed| (m)
-        self.current_limit_s = 0.0
-        self.driver_peak_w = 0.0                 # the hotter driver's dissipation (front pair, rear pair)
+        # currents, limited and the run totals (energy_j, slip_time_s, slip_dist_m, current_limit_s,
+        # driver_peak_w) start at 0 in the state array
 
     # ---- parameters --------------------------------------------------------------------------
     def set_params(self, params: RobotParams, impulsive: bool) -> None:
@@ -133,30 +157,36 @@ class RobotPlant:
     def _consts(self) -> np.ndarray:
         """The kernel's constants for the body coefficients in force (made again when they change)."""
         if self._c_for is not self.k:
-            self._c, self._c_for = robot_kernel.constants(self.k, self.prof, GRAVITY), self.k
+            self._c, self._c_for = robot_kernel.constants(self.k, self._fixed), self.k
         return self._c
 
     # ---- a control period --------------------------------------------------------------------
     def advance(self, duty: Sequence[float], dt: float) -> None:
         """Integrate dt (s) with the four duties in [-1, 1] held (substeps of 1 / physics rate): per substep the
         bus voltage, normal loads and stick test, the drivers' currents, then RK4 with them held
-        (plant.robot_kernel.advance, compiled; the state goes in and out as one array)."""
+        (plant.robot_kernel.advance, compiled, on the state array)."""
         n = max(1, int(round(dt * self.rate)))
-        h = dt / n
-        d0, d1, d2, d3 = (float(d) for d in duty)
-        S = np.array(self.body + tuple(self.psi) + tuple(self.om) + tuple(self.stuck) + tuple(self.currents)
-                     + tuple(self.limited) + (self.soc, self.i_batt, self.v_bus) + self.acc_body + self.acc_world
-                     + (self.energy_j, self.slip_time_s, self.slip_dist_m, self.current_limit_s, self.driver_peak_w),
-                     dtype=np.float64)
-        robot_kernel.advance(S, self._consts(), self._ocv_soc, self._ocv_v, d0, d1, d2, d3, n, h)
-        v = S.tolist()
-        self.body = tuple(v[0:6])
-        self.psi, self.om = v[6:10], v[10:14]
-        self.stuck = [x != 0.0 for x in v[14:18]]
-        self.currents, self.limited = v[18:22], [x != 0.0 for x in v[22:26]]
-        self.soc, self.i_batt, self.v_bus = v[26], v[27], v[28]
-        self.acc_body, self.acc_world = (v[29], v[30]), (v[31], v[32])
-        self.energy_j, self.slip_time_s, self.slip_dist_m, self.current_limit_s, self.driver_peak_w = v[33:38]
+        d0, d1, d2, d3 = duty
+        robot_kernel.advance(self._S, self._consts(), self._ocv_soc, self._ocv_v, float(d0), float(d1), float(d2),
+                             float(d3), n, dt / n)
+
+    # ---- the state, as attributes (views of the state array: reading gives a copy, assigning writes it) ---
+    body = _vector(robot_kernel.S_BODY, 6, tuple, "(x, y, theta, x', y', theta') of the body")
+    psi = _vector(robot_kernel.S_PSI, 4, list, "wheel angles (rad)")
+    om = _vector(robot_kernel.S_OM, 4, list, "wheel rates (rad/s)")
+    stuck = _vector(robot_kernel.S_STUCK, 4, bool, "per wheel: held by stiction")
+    currents = _vector(robot_kernel.S_CUR, 4, list, "armature currents (A) at the last substep's start")
+    limited = _vector(robot_kernel.S_LIM, 4, bool, "per wheel: the driver's current limit acted")
+    acc_body = _vector(robot_kernel.S_ACCB, 2, tuple, "last body-frame acceleration (load transfer)")
+    acc_world = _vector(robot_kernel.S_ACCW, 2, tuple, "last world-frame acceleration")
+    soc = _scalar(robot_kernel.S_SOC, "battery state of charge")
+    i_batt = _scalar(robot_kernel.S_IBATT, "battery current (A)")
+    v_bus = _scalar(robot_kernel.S_VBUS, "battery terminal voltage (V) of the last substep")
+    energy_j = _scalar(robot_kernel.S_ENERGY, "drawn from the battery (J)")
+    slip_time_s = _scalar(robot_kernel.S_SLIPT, "time with any wheel beyond the creep (|v_slip| > v_s)")
+    slip_dist_m = _scalar(robot_kernel.S_SLIPD, "integral of mean |slip speed| (m)")
+    current_limit_s = _scalar(robot_kernel.S_CLIM, "time with a driver at its current limit")
+    driver_peak_w = _scalar(robot_kernel.S_DRVPK, "the hotter driver's dissipation (front pair, rear pair)")
 
     # ---- read-outs ---------------------------------------------------------------------------
     def wheel_rates(self) -> tuple[float, float, float, float]:
@@ -165,7 +195,7 @@ class RobotPlant:
 
     def state10(self) -> tuple:
         """(x, y, theta, x', y', theta', psi_0..3): the paper profile's state layout."""
-        return self.body + tuple(self.psi)
+        return tuple(self._S[0:10].tolist())
 
     def kinetic_energy(self) -> float:
         """Body plus wheel-spin kinetic energy (J)."""

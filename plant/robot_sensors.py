@@ -62,6 +62,9 @@ class AhrsImu:
         self.k = 0
         self.out = None
         self._block: list = []
+        # the output's scale factors, computed once (the same values sample() computed per call)
+        self._noise_rad, self._lsb_rad = math.radians(p.heading_noise_deg), math.radians(p.heading_lsb_deg)
+        self._rad_per_lsb, self._k_acc = c.HEADING_RAD_PER_LSB, c.ACC_LSB_PER_G / c.GRAVITY
 
     def _normals(self) -> list:
         """Six standard normals for one call (acc xyz, gyro, bias wander, heading), drawn in blocks."""
@@ -76,7 +79,7 @@ class AhrsImu:
 
     def sample(self, acc_world_xy: Sequence[float], theta: float, omega: float):
         """((ax, ay, az) LSB, gyro LSB, heading LSB) at this call (held between output samples)."""
-        p, c = self.p, self.c
+        c = self.c
         cs, sn = math.cos(theta), math.sin(theta)
         ax, ay = acc_world_xy
         e = self._normals() if self.noise else (0.0,) * 6
@@ -99,11 +102,11 @@ class AhrsImu:
         delayed = self.fifo.pop(0)
         self.k += 1
         if self.out is None or (self.k - 1) % self.every == 0:
-            hn = math.radians(p.heading_noise_deg) * e[5]
-            lsb = math.radians(p.heading_lsb_deg)
+            hn = self._noise_rad * e[5]
+            lsb = self._lsb_rad
             hq = math.floor((delayed + hn) / lsb + 0.5) * lsb
-            n4 = ((int(math.floor(hq / c.HEADING_RAD_PER_LSB + 0.5)) + 32768) & 0xFFFF) - 32768
-            k_acc = c.ACC_LSB_PER_G / c.GRAVITY
+            n4 = ((int(math.floor(hq / self._rad_per_lsb + 0.5)) + 32768) & 0xFFFF) - 32768
+            k_acc = self._k_acc
             self.out = ((_i16(f[0] * k_acc), _i16(f[1] * k_acc), _i16(f[2] * k_acc)),
                         _i16(math.degrees(f[3]) * c.GYRO_LSB_PER_DPS), n4)
         return self.out
@@ -185,6 +188,7 @@ class HcSr04Array:
         self.max_inc = math.radians(p.max_incidence_deg)
         self.pings = 0
         self.timeouts = 0
+        self._max_m = c.RANGE_MAX_MM / 1000.0 * p.sound_speed / p.assumed_speed   # the longest reading (m)
 
     def _mounts(self, pose):
         x, y, th = pose
@@ -219,8 +223,7 @@ class HcSr04Array:
     def _reading(self, d: float) -> tuple[int, float]:
         """(range_mm, echo time s) for a true distance: the part's us/cm rule on the true flight time."""
         p, c = self.p, self.c
-        max_m = c.RANGE_MAX_MM / 1000.0 * p.sound_speed / p.assumed_speed
-        if not math.isfinite(d) or d > max_m:
+        if not math.isfinite(d) or d > self._max_m:
             self.timeouts += 1
             return int(c.RANGE_NO_ECHO), p.timeout_s
         te = 2.0 * d / p.sound_speed

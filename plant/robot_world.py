@@ -37,6 +37,7 @@ class RobotSide:
         self.duty = (0.0, 0.0, 0.0, 0.0)
         self.saturation_s = 0.0
         self.step_payload = cfg.variation == "step"
+        self._step_params: dict = {}          # step variation: before (False) / after (True) the step time
 
     def duties_for(self, torque4: Sequence[float]) -> tuple[float, float, float, float]:
         """The quantised duties a board would command for these wheel torques (N m) now."""
@@ -53,17 +54,21 @@ class RobotSide:
 
     def advance_duty(self, duty4: Sequence[float], torque4: Optional[Sequence[float]] = None) -> None:
         """One control period with four signed duties in [-1, 1] held (what a board's PWM pins give)."""
-        if len(duty4) != 4 or not all(math.isfinite(float(d)) and -1.0 <= float(d) <= 1.0 for d in duty4):
+        if len(duty4) != 4:
             raise ConfigError(f"advance_duty() needs 4 finite duties in [-1, 1], got {list(duty4)!r}")
+        d0, d1, d2, d3 = float(duty4[0]), float(duty4[1]), float(duty4[2]), float(duty4[3])
+        if not (-1.0 <= d0 <= 1.0 and -1.0 <= d1 <= 1.0 and -1.0 <= d2 <= 1.0 and -1.0 <= d3 <= 1.0):
+            raise ConfigError(f"advance_duty() needs 4 finite duties in [-1, 1], got {list(duty4)!r}")   # NaN too
         w, plant = self.world, self.plant
         dt = w.dt
-        duty = tuple(quantize_duty(float(d), self.steps) for d in duty4)
+        steps = self.steps
+        duty = (quantize_duty(d0, steps), quantize_duty(d1, steps), quantize_duty(d2, steps), quantize_duty(d3, steps))
         self.duty = duty
-        if any(abs(d) >= 1.0 for d in duty):
+        if abs(duty[0]) >= 1.0 or abs(duty[1]) >= 1.0 or abs(duty[2]) >= 1.0 or abs(duty[3]) >= 1.0:
             self.saturation_s += dt
         if w._time_varying:
-            new = w.uncertainty.true_params(w._k * dt)
-            if new != plant.params:
+            new = self._true_params(w._k * dt)
+            if new is not plant.params and new != plant.params:
                 plant.set_params(new, impulsive=self.step_payload and new.m_p != plant.params.m_p)
             w._params = new
         plant.advance(duty, dt)
@@ -74,6 +79,18 @@ class RobotSide:
         w._torque = T
         w._account(s, T[0], T[1], T[2], T[3])
         self.rangers.tick(w.time_s, s[:3], w.scenario.arena)
+
+    def _true_params(self, t: float):
+        """The uncertainty model's true parameters at t; for `step` (one set before the step time, another
+        from it on: plant.uncertainty) each set is made once and the same object returned after."""
+        unc = self.world.uncertainty
+        if not self.step_payload:
+            return unc.true_params(t)
+        after = not t < unc.config.step_time_s
+        got = self._step_params.get(after)
+        if got is None:
+            got = self._step_params[after] = unc.true_params(t)
+        return got
 
     def sensor_frame(self, ref) -> dict:
         """HIL_SENSOR_FRAME fields from the parts' models at the current time."""

@@ -261,7 +261,8 @@ class World:
         full = float(self.constants.PWM_MAX)
         if len(duty4) != 4 or not all(isinstance(n, int) and -full <= n <= full for n in duty4):
             raise ConfigError(f"actuate() needs 4 duty counts in [-{full:g}, {full:g}], got {list(duty4)!r}")
-        self._robot.advance_duty([n / full for n in duty4], [float(t) for t in torque4])
+        n0, n1, n2, n3 = duty4
+        self._robot.advance_duty((n0 / full, n1 / full, n2 / full, n3 / full), [float(t) for t in torque4])
 
     def _account(self, s: tuple, T0: float, T1: float, T2: float, T3: float) -> None:
         """Take the period's end state s; advance time; accumulate energy, errors and contacts."""

@@ -192,7 +192,8 @@ def walls(state: EstimatorState, range_mm: Optional[Sequence[int]], range_time_u
                 x += gain * innov
         i += 1
         break
-    return state._replace(pos=(x, y, th), wall_next=i, wall_time=wtime)
+    # state._replace(pos=..., wall_next=i, wall_time=wtime), built directly (the fields before wall_next kept)
+    return EstimatorState((x, y, th), *state[1:12], i, wtime)
 
 
 def body_rate_from_wheels(w: Sequence[float], params: ControllerParams) -> float:

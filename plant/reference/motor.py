@@ -77,6 +77,9 @@ def duty_counts(torque4, ticks4, dt: float, battery_mv: int, mm: MotorModel, cpr
         return (0, 0, 0, 0), False
     v_bus = battery_mv * 0.001
     k = 2.0 * math.pi / cpr / dt
-    out = tuple(int(math.floor(duty_for_torque(float(torque4[i]), ticks4[i] * k, v_bus, mm) * pwm_max + 0.5))
-                for i in range(4))
-    return out, any(abs(n) >= pwm_max for n in out)
+    floor = math.floor
+    n0 = int(floor(duty_for_torque(float(torque4[0]), ticks4[0] * k, v_bus, mm) * pwm_max + 0.5))
+    n1 = int(floor(duty_for_torque(float(torque4[1]), ticks4[1] * k, v_bus, mm) * pwm_max + 0.5))
+    n2 = int(floor(duty_for_torque(float(torque4[2]), ticks4[2] * k, v_bus, mm) * pwm_max + 0.5))
+    n3 = int(floor(duty_for_torque(float(torque4[3]), ticks4[3] * k, v_bus, mm) * pwm_max + 0.5))
+    return (n0, n1, n2, n3), abs(n0) >= pwm_max or abs(n1) >= pwm_max or abs(n2) >= pwm_max or abs(n3) >= pwm_max

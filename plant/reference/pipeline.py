@@ -164,4 +164,6 @@ def wheel_ticks(before: estimator.EstimatorState, frame: Mapping) -> tuple:
     """Encoder ticks per wheel since the last frame (int32 wrap as on the board); 0 on the first frame."""
     if before.first:
         return (0, 0, 0, 0)
-    return tuple(estimator._int32_diff(int(e), int(p)) for e, p in zip(frame["enc"], before.enc_prev))
+    e, p, diff = frame["enc"], before.enc_prev, estimator._int32_diff
+    return (diff(int(e[0]), int(p[0])), diff(int(e[1]), int(p[1])), diff(int(e[2]), int(p[2])),
+            diff(int(e[3]), int(p[3])))
