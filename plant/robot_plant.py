@@ -202,3 +202,16 @@ class RobotPlant:
         th, vx, vy, w = self.body[2:6]
         hm = self.k.momentum(th, (vx, vy, w))
         return 0.5 * (hm[0] * vx + hm[1] * vy + hm[2] * w) + 0.5 * self.k.Is * sum(o * o for o in self.om)
+
+
+def warm_kernel() -> float:
+    """Load the compiled substeps (plant.robot_kernel: numba's on-disk cache, a compile on a fresh checkout) with
+    one period of a robot at rest, so a measurement or a worker pays for it before its first run; the seconds."""
+    import time
+
+    from .profiles import load_robot
+
+    t0 = time.perf_counter()
+    prof = load_robot()
+    RobotPlant(prof, RobotParams(), (0.0, 0.0, 0.0), prof.physics.rate_hz).advance((0.0, 0.0, 0.0, 0.0), 0.01)
+    return time.perf_counter() - t0

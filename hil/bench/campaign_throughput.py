@@ -3,7 +3,8 @@
     python -m hil.bench.campaign_throughput [--duration S] [--runs N] [--rounds R] [--json]
 
 - per_run_loop / per_run_loop_robot: plant.sim.run_closed_loop, one run at a time (the plain-Python loop), the
-  paper profile and the robot profile (which campaigns run this way: the batched kernel does not model it)
+  paper profile and the robot profile (which campaigns run this way: the batched kernel does not model it; its
+  plant substeps are compiled, plant/robot_kernel.py, loaded before the figure: robot_kernel_load_s)
 - batched_n1 / n100 / n1000: plant.batch.run_batch of N runs at once in this process (numba's default threads)
 - workers_start_1 / workers_start_2: seconds to start a pool of 1 / 2 pinned worker processes and warm them
   (spawn, imports, the kernel loaded from numba's cache), in parallel
@@ -49,6 +50,7 @@ def measure(duration_s: float = 60.0, runs: int = 1000, big_n: int = 1000, round
     from hil.campaign.executors import LocalExecutor
     from hil.campaign.spec import CampaignSpec
     from plant.batch import run_batch, warm_kernel
+    from plant.robot_plant import warm_kernel as warm_robot_kernel
     from plant.sim import run_closed_loop
 
     out: dict = {"duration_s": duration_s, "cores": len(os.sched_getaffinity(0)), "numba_threads": numba.get_num_threads(),
@@ -58,6 +60,7 @@ def measure(duration_s: float = 60.0, runs: int = 1000, big_n: int = 1000, round
         out[key], out[f"load_{key}"] = value, _load()
 
     put("kernel_load_s", warm_kernel())
+    out["robot_kernel_load_s"] = warm_robot_kernel()     # the robot loop's compiled substeps, before its figure
     for key, prof, dur in (("per_run_loop", "paper", duration_s), ("per_run_loop_robot", "robot", robot_duration_s)):
         cfg, cp = _jobs(1, dur, prof)[0]
         t0 = time.perf_counter()

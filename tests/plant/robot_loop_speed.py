@@ -4,9 +4,10 @@ asserted). OLD is any other checkout of the repository (e.g. `git archive REV | 
 
     python tests/plant/robot_loop_speed.py OLD [--rounds 3]
 
-Per process, as `python -m hil.bench.campaign_throughput` takes per_run_loop_robot: the batched kernel warmed
-first, then one 5 s rect run (h2, uncertainty 0.2, const, seed 0; its first run in the process), then a whole
-62.4 s field run (ah2, 0.3, step, seed 1): sim-s per wall-s of each, and the ratio new / old per round.
+Per process, as `python -m hil.bench.campaign_throughput` takes per_run_loop_robot: the batched kernel (and, where
+there is one, the robot's compiled substeps) loaded first, then one 5 s rect run (h2, uncertainty 0.2, const,
+seed 0; the first run in the process), then a whole 62.4 s field run (ah2, 0.3, step, seed 1): sim-s per wall-s
+of each, and the ratio new / old per round.
 """
 from __future__ import annotations
 
@@ -22,6 +23,11 @@ SNIPPET = r"""
 import json, os, time
 from plant.batch import warm_kernel
 warm_kernel()
+try:                                   # a checkout with the compiled robot substeps: loaded first, as the bench does
+    from plant.robot_plant import warm_kernel as warm_robot
+    warm_robot()
+except ImportError:
+    pass
 from plant.params import ControllerParams
 from plant.sim import run_closed_loop
 from plant.world import WorldConfig
