@@ -284,14 +284,15 @@ class RobotEncoders:
     def read(self, psi: Sequence[float]) -> list[int]:
         """The counters after the wheels turned to psi (rad), wrapped to int32."""
         out = []
+        k, seen, counts, max_step, floor = self.k, self.seen, self.counts, self.max_step, math.floor
         for i in range(4):
-            n = math.floor(psi[i] * self.k)
-            d = n - self.seen[i]
-            self.seen[i] = n
-            if abs(d) > self.max_step:
-                kept = int(math.copysign(math.floor(self.max_step), d))
+            n = floor(psi[i] * k)
+            d = n - seen[i]
+            seen[i] = n
+            if abs(d) > max_step:
+                kept = int(math.copysign(floor(max_step), d))
                 self.lost += abs(d) - abs(kept)
                 d = kept
-            self.counts[i] += d
-            out.append(((self.counts[i] + 2 ** 31) % 2 ** 32) - 2 ** 31)
+            counts[i] = c = counts[i] + d
+            out.append(((c + 2 ** 31) % 2 ** 32) - 2 ** 31)
         return out

@@ -259,9 +259,12 @@ class World:
             self.advance(torque4)
             return
         full = float(self.constants.PWM_MAX)
-        if len(duty4) != 4 or not all(isinstance(n, int) and -full <= n <= full for n in duty4):
+        if len(duty4) != 4:
             raise ConfigError(f"actuate() needs 4 duty counts in [-{full:g}, {full:g}], got {list(duty4)!r}")
         n0, n1, n2, n3 = duty4
+        if not (isinstance(n0, int) and isinstance(n1, int) and isinstance(n2, int) and isinstance(n3, int)
+                and -full <= n0 <= full and -full <= n1 <= full and -full <= n2 <= full and -full <= n3 <= full):
+            raise ConfigError(f"actuate() needs 4 duty counts in [-{full:g}, {full:g}], got {list(duty4)!r}")
         self._robot.advance_duty((n0 / full, n1 / full, n2 / full, n3 / full), [float(t) for t in torque4])
 
     def _account(self, s: tuple, T0: float, T1: float, T2: float, T3: float) -> None:
