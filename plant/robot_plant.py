@@ -19,15 +19,16 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
+import numpy as np
+
+from . import robot_kernel
 from .errors import ConfigError
-from .motor import bus_voltage, motor_consts, motor_point, motor_torque
+from .motor import bus_voltage
 from .params import RobotParams
 from .profiles import RobotProfile
 
-J1 = (-1.0, 1.0, 1.0, -1.0)
-J2 = (-1.0, 1.0, -1.0, 1.0)
 GRAVITY = 9.80665
-SQRT2 = math.sqrt(2.0)
+SQRT2 = robot_kernel.SQRT2
 MAX_LAMBDA_H = 1.5      # largest (estimated) |lambda| h accepted: 500 Hz gives 0.97 and matches 1000 Hz to 1e-4;
 #                       250 Hz (1.9) and a robot without rotor inertia at 500 Hz (3.2) give spurious slip
 
@@ -78,11 +79,40 @@ def check_physics_rate(prof: RobotProfile, params: RobotParams, rate_hz: float) 
                           f"{lam:.0f} 1/s; set [physics] rate_hz >= {math.ceil(lam / MAX_LAMBDA_H)}")
 
 
+def _vector(lo: int, n: int, kind, doc: str) -> property:
+    """An attribute over S[lo:lo + n]: a tuple, a list, or (kind bool) a list of flags stored as 1.0 / 0.0."""
+    hi = lo + n
+    if kind is bool:
+        def get(self):
+            return [x != 0.0 for x in self._S[lo:hi].tolist()]
+    elif kind is tuple:
+        def get(self):
+            return tuple(self._S[lo:hi].tolist())
+    else:
+        def get(self):
+            return self._S[lo:hi].tolist()
+
+    def put(self, value) -> None:
+        self._S[lo:hi] = [float(v) for v in value]
+    return property(get, put, doc=doc)
+
+
+def _scalar(i: int, doc: str) -> property:
+    """An attribute over S[i] (a Python float)."""
+    def get(self) -> float:
+        return float(self._S[i])
+
+    def put(self, value: float) -> None:
+        self._S[i] = value
+    return property(get, put, doc=doc)
+
+
 class RobotPlant:
     """Integrates the robot profile's physics; advance(duty4, dt) with the four duties held."""
 
     def __init__(self, prof: RobotProfile, params: RobotParams, pose: Sequence[float], physics_rate_hz: float):
         self.prof = prof
+        self._S = np.zeros(robot_kernel.N_S)     # the whole state (robot_kernel.S_*): the attributes below read it
         self.rate = physics_rate_hz
         self.body = (float(pose[0]), float(pose[1]), float(pose[2]), 0.0, 0.0, 0.0)
         self.psi = [0.0, 0.0, 0.0, 0.0]
@@ -96,16 +126,12 @@ class RobotPlant:
         self.params = params
         self.k = BodyCoeffs(params, prof)
         check_physics_rate(prof, params, physics_rate_hz)
-        self.mc = motor_consts(prof.motor, prof.driver)
-        self._ivs = 1.0 / (SQRT2 * prof.traction.slip_speed_mps)
-        self.currents = [0.0] * 4
-        self.limited = [False] * 4
-        # run totals
-        self.energy_j = 0.0                      # drawn from the battery
-        self.slip_time_s = 0.0                   # time with any wheel beyond the creep (|v_slip| > v_s)
-        self.slip_dist_m = 0.0                   # integral of mean |slip speed| (m)
-        self.current_limit_s = 0.0
-        self.driver_peak_w = 0.0                 # the hotter driver's dissipation (front pair, rear pair)
+        self._fixed = robot_kernel.profile_constants(prof, GRAVITY)
+        self._c_for = None                       # the BodyCoeffs the kernel's constants were made for
+        self._ocv_soc = np.array(prof.battery.ocv_soc, dtype=np.float64)
+        self._ocv_v = np.array(prof.battery.ocv_cell_v, dtype=np.float64)
+        # currents, limited and the run totals (energy_j, slip_time_s, slip_dist_m, current_limit_s,
+        # driver_peak_w) start at 0 in the state array
 
     # ---- parameters --------------------------------------------------------------------------
     def set_params(self, params: RobotParams, impulsive: bool) -> None:
@@ -125,154 +151,42 @@ class RobotPlant:
     def normal_loads(self) -> tuple[float, float, float, float]:
         """N_i (N): rigid-plate share of the centre of mass at (c, c) plus load transfer of the last
         body-frame acceleration at the centre-of-gravity height (wheels at (+-a, +-a), FL FR RL RR)."""
-        k, h = self.k, self.prof.traction.cog_height_m
-        W = k.Mt * GRAVITY
         # sum N x_i = W c - M a_x h, sum N y_i = W c - M a_y h; N_i = W/4 + (mx x_i + my y_i) / (4 a^2)
-        mx = W * k.com - k.Mt * self.acc_body[0] * h
-        my = W * k.com - k.Mt * self.acc_body[1] * h
-        q = 1.0 / (4.0 * k.a)
-        base = 0.25 * W
-        out = (base + q * (mx + my), base + q * (mx - my), base + q * (-mx + my), base + q * (-mx - my))
-        return tuple(n if n > 0.0 else 0.0 for n in out)  # type: ignore[return-value]
+        return robot_kernel.normal_loads(self._consts(), self.acc_body[0], self.acc_body[1])
 
-    def _deriv(self, th, vx, vy, w, om, duty, vbus, fmax, stuck):
-        """(x'', y'', theta'', psi''_0..3) and the contact forces (tau units, N) at one RK4 stage."""
-        k = self.k
-        wf = self.prof.wheel_friction
-        tc, tv = wf.coulomb_nm, wf.viscous_nms
-        c, s = math.cos(th), math.sin(th)
-        b0 = c * vx + s * vy
-        b1 = c * vy - s * vx
-        Lw = k.L * w
-        r = k.r
-        Is = k.Is
-        ivs = self._ivs
-        f = [0.0] * 4
-        dom = [0.0] * 4
-        tanh = math.tanh
-        mc = self.mc
-        for i in range(4):
-            g = b0 + J1[i] * b1 + J2[i] * Lw
-            fi = fmax[i] * tanh((r * om[i] - g) * ivs)
-            f[i] = fi
-            if not stuck[i]:
-                oi = om[i]
-                tm = motor_torque(duty[i], oi, vbus, mc)
-                if oi > 0.0:
-                    tf = tc + tv * oi
-                elif oi < 0.0:
-                    tf = -tc + tv * oi
-                else:
-                    net = tm - r * fi
-                    tf = math.copysign(tc, net) if net != 0.0 else 0.0
-                dom[i] = (tm - tf - r * fi) / Is
-        fa = f[0] + f[1] + f[2] + f[3]
-        fb = -f[0] + f[1] + f[2] - f[3]
-        ww = k.ml * w * w
-        f0 = c * fa - s * fb + ww * (c - s)
-        f1 = s * fa + c * fb + ww * (s + c)
-        f2 = k.L * (-f[0] + f[1] - f[2] + f[3])
-        ax, ay, aw = k.solve(th, f0, f1, f2)
-        return ax, ay, aw, dom, f
-
-    def _stick_test(self, duty, vbus, fmax, prev_om) -> None:
-        """Karnopp: a wheel at (or through) zero speed holds while |T_motor - r f| <= break-away torque."""
-        k, prof = self.k, self.prof
-        wf = prof.wheel_friction
-        th, vx, vy, w = self.body[2], self.body[3], self.body[4], self.body[5]
-        c, s = math.cos(th), math.sin(th)
-        b0 = c * vx + s * vy
-        b1 = c * vy - s * vx
-        ivs = 1.0 / (SQRT2 * prof.traction.slip_speed_mps)
-        for i in range(4):
-            oi = self.om[i]
-            near = abs(oi) < wf.stick_band_rads or (oi * prev_om[i] < 0.0)
-            if not (self.stuck[i] or near):
-                continue
-            g = b0 + J1[i] * b1 + J2[i] * k.L * w
-            fi = fmax[i] * math.tanh(-g * ivs)
-            net = motor_torque(duty[i], 0.0, vbus, self.mc) - k.r * fi
-            if abs(net) <= wf.breakaway_nm:
-                self.stuck[i] = True
-                self.om[i] = 0.0
-            else:
-                self.stuck[i] = False
+    def _consts(self) -> np.ndarray:
+        """The kernel's constants for the body coefficients in force (made again when they change)."""
+        if self._c_for is not self.k:
+            self._c, self._c_for = robot_kernel.constants(self.k, self._fixed), self.k
+        return self._c
 
     # ---- a control period --------------------------------------------------------------------
     def advance(self, duty: Sequence[float], dt: float) -> None:
-        """Integrate dt (s) with the four duties in [-1, 1] held (substeps of 1 / physics rate)."""
+        """Integrate dt (s) with the four duties in [-1, 1] held (substeps of 1 / physics rate): per substep the
+        bus voltage, normal loads and stick test, the drivers' currents, then RK4 with them held
+        (plant.robot_kernel.advance, compiled, on the state array)."""
         n = max(1, int(round(dt * self.rate)))
-        h = dt / n
-        prof = self.prof
-        bat, tr = prof.battery, prof.traction
-        duty = [float(d) for d in duty]
-        for _ in range(n):
-            vbus = bus_voltage(self.soc, self.i_batt, bat)
-            self.v_bus = vbus
-            fmax = [tr.mu * N / SQRT2 for N in self.normal_loads()]
-            prev_om = list(self.om)
-            self._stick_test(duty, vbus, fmax, prev_om)
-            stuck = tuple(self.stuck)
-            # electrical side at the substep start (battery current, energy, current limit)
-            ib, lim_any = 0.0, False
-            p_drv = [0.0, 0.0]
-            for i in range(4):
-                mp = motor_point(duty[i], self.om[i], vbus, prof.motor, prof.driver)
-                p_drv[i // 2] += mp.p_driver
-                self.currents[i] = mp.current
-                self.limited[i] = mp.limited
-                lim_any = lim_any or mp.limited
-                ib += mp.duty_eff * mp.current
-            self.i_batt = ib
-            self.driver_peak_w = max(self.driver_peak_w, p_drv[0], p_drv[1])
-            self.energy_j += vbus * ib * h
-            self.soc -= ib * h / (3600.0 * bat.capacity_ah)
-            if lim_any:
-                self.current_limit_s += h
-            self._rk4(h, duty, vbus, fmax, stuck)
+        d0, d1, d2, d3 = duty
+        robot_kernel.advance(self._S, self._consts(), self._ocv_soc, self._ocv_v, float(d0), float(d1), float(d2),
+                             float(d3), n, dt / n)
 
-    def _rk4(self, h, duty, vbus, fmax, stuck) -> None:
-        x, y, th, vx, vy, w = self.body
-        om0, psi0 = self.om, self.psi
-        hh = 0.5 * h
-        d = self._deriv
-        a1x, a1y, a1w, k1, f = d(th, vx, vy, w, om0, duty, vbus, fmax, stuck)
-        v2 = (vx + hh * a1x, vy + hh * a1y, w + hh * a1w)
-        om2 = [om0[i] + hh * k1[i] for i in range(4)]
-        a2x, a2y, a2w, k2, _ = d(th + hh * w, v2[0], v2[1], v2[2], om2, duty, vbus, fmax, stuck)
-        v3 = (vx + hh * a2x, vy + hh * a2y, w + hh * a2w)
-        om3 = [om0[i] + hh * k2[i] for i in range(4)]
-        a3x, a3y, a3w, k3, _ = d(th + hh * v2[2], v3[0], v3[1], v3[2], om3, duty, vbus, fmax, stuck)
-        v4 = (vx + h * a3x, vy + h * a3y, w + h * a3w)
-        om4 = [om0[i] + h * k3[i] for i in range(4)]
-        a4x, a4y, a4w, k4, _ = d(th + h * v3[2], v4[0], v4[1], v4[2], om4, duty, vbus, fmax, stuck)
-        h6 = h / 6.0
-        nx = x + h6 * (vx + 2.0 * (v2[0] + v3[0]) + v4[0])
-        ny = y + h6 * (vy + 2.0 * (v2[1] + v3[1]) + v4[1])
-        nth = th + h6 * (w + 2.0 * (v2[2] + v3[2]) + v4[2])
-        nvx = vx + h6 * (a1x + 2.0 * (a2x + a3x) + a4x)
-        nvy = vy + h6 * (a1y + 2.0 * (a2y + a3y) + a4y)
-        nw = w + h6 * (a1w + 2.0 * (a2w + a3w) + a4w)
-        self.psi = [psi0[i] + h6 * (om0[i] + 2.0 * (om2[i] + om3[i]) + om4[i]) for i in range(4)]
-        self.om = [0.0 if stuck[i] else om0[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) for i in range(4)]
-        ax, ay = (nvx - vx) / h, (nvy - vy) / h
-        c, s = math.cos(nth), math.sin(nth)
-        self.acc_world = (ax, ay)
-        self.acc_body = (c * ax + s * ay, -s * ax + c * ay)
-        self.body = (nx, ny, nth, nvx, nvy, nw)
-        # slip bookkeeping (physical slip speed along the roller axis, at the substep end)
-        b0 = c * nvx + s * nvy
-        b1 = c * nvy - s * nvx
-        k = self.k
-        vs = self.prof.traction.slip_speed_mps
-        tot, any_slip = 0.0, False
-        for i in range(4):
-            v = abs(k.r * self.om[i] - (b0 + J1[i] * b1 + J2[i] * k.L * nw)) / SQRT2
-            tot += v
-            any_slip = any_slip or v > vs
-        self.slip_dist_m += 0.25 * tot * h
-        if any_slip:
-            self.slip_time_s += h
+    # ---- the state, as attributes (views of the state array: reading gives a copy, assigning writes it) ---
+    body = _vector(robot_kernel.S_BODY, 6, tuple, "(x, y, theta, x', y', theta') of the body")
+    psi = _vector(robot_kernel.S_PSI, 4, list, "wheel angles (rad)")
+    om = _vector(robot_kernel.S_OM, 4, list, "wheel rates (rad/s)")
+    stuck = _vector(robot_kernel.S_STUCK, 4, bool, "per wheel: held by stiction")
+    currents = _vector(robot_kernel.S_CUR, 4, list, "armature currents (A) at the last substep's start")
+    limited = _vector(robot_kernel.S_LIM, 4, bool, "per wheel: the driver's current limit acted")
+    acc_body = _vector(robot_kernel.S_ACCB, 2, tuple, "last body-frame acceleration (load transfer)")
+    acc_world = _vector(robot_kernel.S_ACCW, 2, tuple, "last world-frame acceleration")
+    soc = _scalar(robot_kernel.S_SOC, "battery state of charge")
+    i_batt = _scalar(robot_kernel.S_IBATT, "battery current (A)")
+    v_bus = _scalar(robot_kernel.S_VBUS, "battery terminal voltage (V) of the last substep")
+    energy_j = _scalar(robot_kernel.S_ENERGY, "drawn from the battery (J)")
+    slip_time_s = _scalar(robot_kernel.S_SLIPT, "time with any wheel beyond the creep (|v_slip| > v_s)")
+    slip_dist_m = _scalar(robot_kernel.S_SLIPD, "integral of mean |slip speed| (m)")
+    current_limit_s = _scalar(robot_kernel.S_CLIM, "time with a driver at its current limit")
+    driver_peak_w = _scalar(robot_kernel.S_DRVPK, "the hotter driver's dissipation (front pair, rear pair)")
 
     # ---- read-outs ---------------------------------------------------------------------------
     def wheel_rates(self) -> tuple[float, float, float, float]:
@@ -281,10 +195,23 @@ class RobotPlant:
 
     def state10(self) -> tuple:
         """(x, y, theta, x', y', theta', psi_0..3): the paper profile's state layout."""
-        return self.body + tuple(self.psi)
+        return tuple(self._S[0:10].tolist())
 
     def kinetic_energy(self) -> float:
         """Body plus wheel-spin kinetic energy (J)."""
         th, vx, vy, w = self.body[2:6]
         hm = self.k.momentum(th, (vx, vy, w))
         return 0.5 * (hm[0] * vx + hm[1] * vy + hm[2] * w) + 0.5 * self.k.Is * sum(o * o for o in self.om)
+
+
+def warm_kernel() -> float:
+    """Load the compiled substeps (plant.robot_kernel: numba's on-disk cache, a compile on a fresh checkout) with
+    one period of a robot at rest, so a measurement or a worker pays for it before its first run; the seconds."""
+    import time
+
+    from .profiles import load_robot
+
+    t0 = time.perf_counter()
+    prof = load_robot()
+    RobotPlant(prof, RobotParams(), (0.0, 0.0, 0.0), prof.physics.rate_hz).advance((0.0, 0.0, 0.0, 0.0), 0.01)
+    return time.perf_counter() - t0
