@@ -287,6 +287,9 @@ static void run_timers(App &app)
 static const uint8_t TIMERS_EVERY = 16;
 static const uint16_t WAKE_LEAD = 4;
 
+/* received bytes to sleep for when the parser needs `need` more */
+static uint16_t wake_threshold(uint16_t need) { return need > 2 * WAKE_LEAD ? (uint16_t)(need - WAKE_LEAD) : need; }
+
 void app_loop(App &app)
 {
     /* loop_cycles: from taking the frame's last byte (its parse, the step, the reply), not from
@@ -297,11 +300,17 @@ void app_loop(App &app)
     uint8_t handled_step = 0, got_bytes = 0, got_message = 0;
     /* bounded: at most one ring's worth of bytes per iteration, stop after a control step */
     for (uint16_t budget = 512; budget > 0;) {
-        const uint8_t taken = link_feed_payload(app.link, budget > 255 ? 255 : (uint8_t)budget); /* in bulk */
-        if (taken != 0) {
-            got_bytes = 1;
-            budget = (uint16_t)(budget - taken);
-            continue;
+        if (link_payload_bulk(app.link) != 0) {
+            /* inside a payload: taken in bulk once the bytes the loop would sleep for are in, not as
+             * they trickle in (at 1,000,000 baud the loop kept up with the line, taking a payload in
+             * ~40 reads of 1-2 bytes, awake all along, and never slept) */
+            if (board_uart_available() < wake_threshold(link_bytes_needed(app.link))) break;
+            const uint8_t taken = link_feed_payload(app.link, budget > 255 ? 255 : (uint8_t)budget);
+            if (taken != 0) {
+                got_bytes = 1;
+                budget = (uint16_t)(budget - taken);
+                continue;
+            }
         }
         const uint8_t last = link_next_byte_ends_frame(app.link);
         if (last) t0 = board_cycles();
@@ -326,8 +335,7 @@ void app_loop(App &app)
         /* sleep also when a byte came since the ring ran dry (at 1,000,000 baud one does during
          * the loop's own turn, and the loop would take a frame byte by byte); a long frame wakes
          * WAKE_LEAD bytes before its end too, so most of it is taken while the rest arrives */
-        const uint16_t need = link_bytes_needed(app.link);
-        board_uart_wake_at(need > 2 * WAKE_LEAD ? need - WAKE_LEAD : need);
+        board_uart_wake_at(wake_threshold(link_bytes_needed(app.link)));
         board_idle();
     }
 }

@@ -96,6 +96,16 @@ uint8_t link_feed_payload(Link &l, uint8_t max)
     return n;
 }
 
+uint8_t link_payload_bulk(const Link &l)
+{
+    (void)l;
+    const mavlink_status_t *chan = mavlink_get_channel_status(MAVLINK_COMM_0);
+    if (chan->parse_state != MAVLINK_PARSE_STATE_GOT_MSGID3) return 0;
+    const uint8_t len = mavlink_get_channel_buffer(MAVLINK_COMM_0)->len;
+    const uint8_t idx = chan->packet_idx;
+    return (uint8_t)(idx + 1) >= len ? 0 : (uint8_t)(len - 1 - idx);
+}
+
 uint8_t link_next_byte_ends_frame(const Link &l)
 {
     const mavlink_status_t *chan = mavlink_get_channel_status(MAVLINK_COMM_0);

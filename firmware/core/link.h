@@ -40,6 +40,9 @@ uint8_t link_feed(Link &l, uint8_t byte);
  *  buffer, all but the payload's last byte, exactly as link_feed would one at a time (a payload
  *  byte never ends a frame), at most max; returns how many (0: not inside a payload, or none waiting). */
 uint8_t link_feed_payload(Link &l, uint8_t max);
+/** Payload bytes link_feed_payload could take now if they were waiting: all of the payload left but
+ *  its last byte (0: not inside a payload, or only its last byte is left). */
+uint8_t link_payload_bulk(const Link &l);
 /** The next byte fed ends the frame being parsed (its last CRC or signature byte). */
 uint8_t link_next_byte_ends_frame(const Link &l);
 /** Bytes the parser still needs before the frame it is in can end (between frames: the

@@ -71,37 +71,36 @@ static uint32_t boot_counter __attribute__((section(".noinit")));
 static const uint32_t BOOT_MAGIC = 0x4D48494CUL; /* "MHIL" */
 
 /* The two UART interrupts by hand: they run once per byte, and avr-gcc's ISR saves r0, r1, RAMPZ
- * and registers these do not need (about 20 cycles a byte each). What they do, in C:
+ * and registers these do not need (about 20 cycles a byte each). The rings are 256-aligned, so a
+ * byte's address is the ring's high byte and its index (no add), and each saves three registers
+ * and SREG. What they do, in C:
  *   RX:   status = UCSR0A; c = UDR0; if (status & (FE0 | DOR0)) return;   (drop; the CRC will tell)
- *         next = rx_head + 1; if (next != rx_tail) { rx_buf[rx_head] = c; rx_head = next; }
+ *         rx_buf[rx_head] = c;  (the slot at the head is never one the app reads)
+ *         next = rx_head + 1; if (next != rx_tail) rx_head = next;         (full: dropped)
  *         if ((uint8_t)(next - rx_tail) >= rx_wake_at) wake_app = 1;      (the app's bytes are in)
  *   UDRE: if (tx_head == tx_tail) { UCSR0B &= ~UDRIE0; wake_app = 1; return; }   (room again)
  *         UDR0 = tx_buf[tx_tail]; tx_tail = tx_tail + 1;                       */
-#define MH_ISR_ENTER "push r24\n\tin r24, __SREG__\n\tpush r24\n\tpush r25\n\tpush r30\n\tpush r31\n\t"
-#define MH_ISR_LEAVE "pop r31\n\tpop r30\n\tpop r25\n\tpop r24\n\tout __SREG__, r24\n\tpop r24\n\treti\n\t"
+#define MH_ISR_ENTER "push r24\n\tin r24, __SREG__\n\tpush r24\n\tpush r30\n\tpush r31\n\t"
+#define MH_ISR_LEAVE "pop r31\n\tpop r30\n\tpop r24\n\tout __SREG__, r24\n\tpop r24\n\treti\n\t"
 
 ISR(USART0_RX_vect, ISR_NAKED)
 {
     asm volatile(MH_ISR_ENTER
                  "lds r24, %[ucsra]\n\t"
-                 "lds r25, %[udr]\n\t"
                  "andi r24, %[err]\n\t"
+                 "lds r24, %[udr]\n\t" /* read in any case: it clears the interrupt */
                  "brne 3f\n\t"
                  "lds r30, %[head]\n\t"
-                 "lds r31, %[tail]\n\t"
-                 "mov r24, r30\n\t"
-                 "inc r24\n\t"
-                 "cp r24, r31\n\t"
+                 "ldi r31, hi8(%[buf])\n\t"
+                 "st Z, r24\n\t"
+                 "lds r24, %[tail]\n\t"
+                 "inc r30\n\t"
+                 "cp r30, r24\n\t"
                  "breq 3f\n\t" /* full: dropped, and half a ring woke the app long ago */
-                 "ldi r31, 0\n\t"
-                 "subi r30, lo8(-(%[buf]))\n\t"
-                 "sbci r31, hi8(-(%[buf]))\n\t"
-                 "st Z, r25\n\t"
-                 "sts %[head], r24\n\t"
-                 "lds r25, %[tail]\n\t"
-                 "sub r24, r25\n\t"
-                 "lds r25, %[at]\n\t"
-                 "cp r24, r25\n\t"
+                 "sts %[head], r30\n\t"
+                 "sub r30, r24\n\t"
+                 "lds r24, %[at]\n\t"
+                 "cp r30, r24\n\t"
                  "brlo 3f\n\t"
                  "ldi r24, 1\n\t"
                  "sts %[wake], r24\n\t"
@@ -118,21 +117,18 @@ ISR(USART0_UDRE_vect, ISR_NAKED)
                  "lds r24, %[head]\n\t"
                  "cp r30, r24\n\t"
                  "breq 1f\n\t"
-                 "ldi r31, 0\n\t"
-                 "subi r30, lo8(-(%[buf]))\n\t"
-                 "sbci r31, hi8(-(%[buf]))\n\t"
-                 "ld r25, Z\n\t"
-                 "sts %[udr], r25\n\t"
-                 "lds r30, %[tail]\n\t"
+                 "ldi r31, hi8(%[buf])\n\t"
+                 "ld r24, Z\n\t"
+                 "sts %[udr], r24\n\t"
                  "inc r30\n\t"
                  "sts %[tail], r30\n\t"
-                 "rjmp 2f\n\t"
+                 MH_ISR_LEAVE /* the leave twice: no jump over the drained case */
                  "1: lds r24, %[ucsrb]\n\t"
                  "andi r24, %[no_udrie]\n\t"
                  "sts %[ucsrb], r24\n\t"
                  "ldi r24, 1\n\t"
                  "sts %[wake], r24\n\t"
-                 "2:\n\t" MH_ISR_LEAVE
+                 MH_ISR_LEAVE
                  ::[udr] "n"(_SFR_MEM_ADDR(UDR0)), [ucsrb] "n"(_SFR_MEM_ADDR(UCSR0B)),
                  [no_udrie] "M"(0xFF & ~_BV(UDRIE0)), [head] "i"(&tx_head), [tail] "i"(&tx_tail), [buf] "i"(tx_buf),
                  [wake] "i"(&wake_app));
