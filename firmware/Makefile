@@ -299,7 +299,7 @@ $(FLOAT_CHECK_ELF): $(FLOAT_CHECK_OBJ)
 CRC_CHECK_ELF := $(AVR_DIR)/crc_check.elf
 .PHONY: crc-check
 crc-check: $(CRC_CHECK_ELF)
-$(CRC_CHECK_ELF): $(AVR_DIR)/obj/tests/crc_check.o
+$(CRC_CHECK_ELF): $(AVR_DIR)/obj/tests/crc_check.o $(AVR_DIR)/obj/core/crc_table.o
 	$(call say,LINK,$@)
 	$(Q)$(AVR_CXX) $(AVR_FLAGS) $^ $(AVR_LDFLAGS) -o $@
 

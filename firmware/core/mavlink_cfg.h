@@ -11,12 +11,33 @@
 #define MAVLINK_NO_SIGN_PACKET
 #define MAVLINK_NO_SIGNATURE_CHECK
 #if defined(__AVR__)
-/* MAVLink's CRC-16/MCRF4XX step is CRC-CCITT reflected (0x8408), byte for byte what avr-libc's
- * hand-written _crc_ccitt_update computes: about 20 cycles a byte instead of gcc's ~45 for the
- * generated C (firmware/tests/crc_check.cpp checks both against the reference on random data) */
-#include <util/crc16.h>
+/* MAVLink's CRC-16/MCRF4XX step by a 512-byte table in flash (core/crc_table.cpp: low bytes, then
+ * high bytes, 256-aligned so an entry's address is the table's high byte and the index): 10 cycles
+ * a byte, against 17 for avr-libc's hand-written _crc_ccitt_update and ~45 for gcc on the generated
+ * C (tests/firmware/programs/crc_check.cpp checks it against the reference on random data) */
+#include <avr/pgmspace.h>
+struct MhCrcTable {
+    uint8_t lo[256];
+    uint8_t hi[256];
+};
+extern const MhCrcTable mh_crc_table;
 #define HAVE_CRC_ACCUMULATE
-static inline void crc_accumulate(uint8_t data, uint16_t *crcAccum) { *crcAccum = _crc_ccitt_update(*crcAccum, data); }
+static inline void crc_accumulate(uint8_t data, uint16_t *crcAccum)
+{
+    /* crc = (crc >> 8) ^ T[(crc ^ data) & 0xFF] */
+    uint16_t crc = *crcAccum;
+    uint16_t z;
+    asm("eor %A[crc], %[data]\n\t"
+        "mov %A[z], %A[crc]\n\t"
+        "ldi %B[z], hi8(%[table])\n\t"
+        "lpm %A[crc], Z\n\t"
+        "eor %A[crc], %B[crc]\n\t"
+        "inc %B[z]\n\t"
+        "lpm %B[crc], Z\n\t"
+        : [crc] "+r"(crc), [z] "=&z"(z)
+        : [data] "r"(data), [table] "i"(&mh_crc_table));
+    *crcAccum = crc;
+}
 #endif
 #include "mecanum_hil/mavlink.h"
 static_assert(MAVLINK_MAX_DIALECT_PAYLOAD_SIZE <= MAVLINK_MAX_PAYLOAD_LEN,
