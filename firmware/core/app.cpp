@@ -280,44 +280,23 @@ static void run_timers(App &app)
     }
 }
 
-/* While a frame streams in, the loop sleeps until the bytes the parser needs for it have come
- * (link_bytes_needed: about two wakes a frame, at its first 8 bytes and at its end); the timers
- * (heartbeat, link loss, parameter list) run after a message, a wake without bytes (timer tick,
- * TX drained), and on every TIMERS_EVERY-th wake with bytes but no message. */
+/* The timers (heartbeat, link loss, parameter list) run after a message, a wake without bytes (timer
+ * tick, TX drained), and on every TIMERS_EVERY-th wake with bytes but no message. */
 static const uint8_t TIMERS_EVERY = 16;
-static const uint16_t WAKE_LEAD = 4;
-
-/* received bytes to sleep for when the parser needs `need` more */
-static uint16_t wake_threshold(uint16_t need) { return need > 2 * WAKE_LEAD ? (uint16_t)(need - WAKE_LEAD) : need; }
 
 void app_loop(App &app)
 {
-    /* loop_cycles: from taking the frame's last byte (its parse, the step, the reply), not from
+    /* loop_cycles: from taking the frame's last bytes (their parse, the step, the reply), not from
      * the wake: the frame's other bytes may have been parsed in this iteration or before it,
      * depending on when they came (a replay feeds them a few cycles apart from the session) */
     uint32_t t0 = 0;
-    uint8_t byte;
     uint8_t handled_step = 0, got_bytes = 0, got_message = 0;
     /* bounded: at most one ring's worth of bytes per iteration, stop after a control step */
     for (uint16_t budget = 512; budget > 0;) {
-        if (link_payload_bulk(app.link) != 0) {
-            /* inside a payload: taken in bulk once the bytes the loop would sleep for are in, not as
-             * they trickle in (at 1,000,000 baud the loop kept up with the line, taking a payload in
-             * ~40 reads of 1-2 bytes, awake all along, and never slept) */
-            if (board_uart_available() < wake_threshold(link_bytes_needed(app.link))) break;
-            const uint8_t taken = link_feed_payload(app.link, budget > 255 ? 255 : (uint8_t)budget);
-            if (taken != 0) {
-                got_bytes = 1;
-                budget = (uint16_t)(budget - taken);
-                continue;
-            }
-        }
-        const uint8_t last = link_next_byte_ends_frame(app.link);
-        if (last) t0 = board_cycles();
-        if (!board_uart_read(&byte)) break;
-        --budget;
-        got_bytes = 1;
-        if (!link_feed(app.link, byte)) continue;
+        const uint16_t before = budget;
+        const uint8_t done = link_poll(app.link, &budget, &t0);
+        if (budget != before) got_bytes = 1;
+        if (!done) break;
         got_message = 1;
         const uint8_t is_step = app.link.rx->msgid == MAVLINK_MSG_ID_HIL_SENSOR_FRAME;
         on_message(app, *app.link.rx);
@@ -332,10 +311,10 @@ void app_loop(App &app)
     }
     if (handled_step) app.timing.loop_cycles = board_cycles() - t0;
     else {
-        /* sleep also when a byte came since the ring ran dry (at 1,000,000 baud one does during
-         * the loop's own turn, and the loop would take a frame byte by byte); a long frame wakes
-         * WAKE_LEAD bytes before its end too, so most of it is taken while the rest arrives */
-        board_uart_wake_at(wake_threshold(link_bytes_needed(app.link)));
+        /* sleep until the bytes the parser needs are in (link_wake_count), also when some came
+         * since the ring ran dry: at 1,000,000 baud the loop would otherwise take a frame as it
+         * trickles in, awake all along */
+        board_uart_wake_at(link_wake_count(app.link));
         board_idle();
     }
 }

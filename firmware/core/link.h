@@ -28,6 +28,9 @@ struct Link {
     uint8_t rx_signed;     /* l.rx carried a valid signature (see signing.h) */
     uint16_t frame_pos;    /* bytes of the frame being parsed taken so far (0: between frames) */
     Signing signing;       /* replay state of signed frames */
+    const mavlink_msg_entry_t *entry; /* the dialect entry last looked up (see msg_entry in link.cpp) */
+    uint16_t wait_avail;   /* bytes waiting when link_poll last chose to wait for more */
+    uint8_t stalls;        /* link_poll calls since then that found no new byte (at most 2) */
 };
 
 /** Fresh parser and counters. */
@@ -36,18 +39,19 @@ void link_init(Link &l);
  *  if signed, a right signature with a fresh timestamp: then l.rx_signed is 1). A duplicate (same
  *  seq, id and CRC as the last valid frame) counts in frames_ok but is not returned (ignored). */
 uint8_t link_feed(Link &l, uint8_t byte);
-/** Inside a payload: take the waiting bytes of it straight from the UART ring into the parser's
- *  buffer, all but the payload's last byte, exactly as link_feed would one at a time (a payload
- *  byte never ends a frame), at most max; returns how many (0: not inside a payload, or none waiting). */
-uint8_t link_feed_payload(Link &l, uint8_t max);
-/** Payload bytes link_feed_payload could take now if they were waiting: all of the payload left but
- *  its last byte (0: not inside a payload, or only its last byte is left). */
-uint8_t link_payload_bulk(const Link &l);
-/** The next byte fed ends the frame being parsed (its last CRC or signature byte). */
-uint8_t link_next_byte_ends_frame(const Link &l);
-/** Bytes the parser still needs before the frame it is in can end (between frames: the
- *  shortest frame, 8 bytes of MAVLink 1); the loop sleeps until that many have arrived. */
+/** Bytes the parser still needs before the frame it is in can end (between frames: a MAVLink 2
+ *  header, 10 bytes, which link_poll takes whole). */
 uint16_t link_bytes_needed(const Link &l);
+/** Take the waiting bytes into the parser, in bulk where it can (header, payload, the last payload
+ *  byte and CRC), at most *budget of them (*budget goes down by those taken), until a frame is
+ *  complete (returns 1: *l.rx as link_feed gives it), the ring is empty, or the bytes the parser
+ *  needs next are not all in (0: sleep until link_wake_count() are waiting). Called twice with no
+ *  new byte since it chose to wait (an idle line), it takes what is there without waiting. *t_last =
+ *  board_cycles() when a frame's last bytes are taken. The same frames, counters and parser state as
+ *  link_feed on every byte. */
+uint8_t link_poll(Link &l, uint16_t *budget, uint32_t *t_last);
+/** Received bytes to sleep for: what the parser needs next, a long frame's end 4 bytes early. */
+uint16_t link_wake_count(const Link &l);
 /** Count a well-framed message the application rejects (wrong target, non-finite values);
  *  it stays counted in frames_ok, which counts framing only. */
 void link_reject(Link &l);
