@@ -83,6 +83,21 @@ def test_the_reply_is_back_within_the_period(session):
     assert sum(t < PERIOD_NS for t in plain) >= 0.85 * len(plain)
 
 
+def test_the_busiest_period_fits_a_400hz_period_at_16mhz(session, elf_1m):
+    """Issue 15 item 3: the session's recording replayed into the same ELF (hil bench's busy_cycles_busiest:
+    emulated cycles awake, exact, the same on every replay), every period, also those where a HIL_RANGES, the
+    sensor frame and the previous step's HIL_TELEMETRY going out meet, within 16 MHz / 400 Hz = 40,000 cycles."""
+    from hil.bench.profile import profile_recording
+
+    _, rec = session
+    prof = profile_recording(rec, elf_1m)
+    busy = prof.busy_cycles[:-1]           # the last period is cut short by the replay's end
+    assert len(busy) >= RATE_HZ - 5
+    print(f"busiest period {max(busy)} cycles, median {statistics.median(busy)}")
+    assert max(busy) <= 16_000_000 // RATE_HZ
+    assert prof.identical_step_fraction >= 0.99   # the replay ran the session's steps
+
+
 def test_the_plant_integrates_at_a_whole_multiple_of_the_control_rate():
     from hil.session.config import SessionConfig, physics_rate_for
 
