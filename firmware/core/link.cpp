@@ -18,16 +18,18 @@ void link_reject(Link &l) { ++l.count.rejected; }
 static const uint8_t HEADER_BYTES = MAVLINK_CORE_HEADER_LEN + 1; /* STX to msgid's last byte */
 static const uint8_t TAIL_BYTES = 3;                              /* the payload's last byte, the CRC */
 
-/* the dialect's entry of msgid (NULL: not in the dialect), the last one found kept: the bisection over
- * the table costs ~200 cycles a look-up, and nearly every frame is a HIL_SENSOR_FRAME */
+/* the dialect's entry of msgid (NULL: not in the dialect), the last two found kept: the bisection over
+ * the table costs ~200 cycles a look-up, and nearly every frame is a HIL_SENSOR_FRAME or a HIL_RANGES */
 static const mavlink_msg_entry_t *msg_entry(Link &l, uint32_t msgid)
 {
-    if (l.entry == NULL || l.entry->msgid != msgid) {
-        const mavlink_msg_entry_t *e = mavlink_get_msg_entry(msgid);
-        if (e == NULL) return NULL;
-        l.entry = e;
+    if (l.entry[0] != NULL && l.entry[0]->msgid == msgid) return l.entry[0];
+    if (l.entry[1] != NULL && l.entry[1]->msgid == msgid) return l.entry[1];
+    const mavlink_msg_entry_t *e = mavlink_get_msg_entry(msgid);
+    if (e != NULL) {
+        l.entry[1] = l.entry[0];
+        l.entry[0] = e;
     }
-    return l.entry;
+    return e;
 }
 
 /* What the parser's result r for the byte just fed means for the link (counters, duplicates): 1 when

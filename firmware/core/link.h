@@ -28,7 +28,7 @@ struct Link {
     uint8_t rx_signed;     /* l.rx carried a valid signature (see signing.h) */
     uint16_t frame_pos;    /* bytes of the frame being parsed taken so far (0: between frames) */
     Signing signing;       /* replay state of signed frames */
-    const mavlink_msg_entry_t *entry; /* the dialect entry last looked up (see msg_entry in link.cpp) */
+    const mavlink_msg_entry_t *entry[2]; /* the dialect entries last looked up (msg_entry in link.cpp) */
     uint16_t wait_avail;   /* bytes waiting when link_poll last chose to wait for more */
     uint8_t stalls;        /* link_poll calls since then that found no new byte (at most 2) */
 };
