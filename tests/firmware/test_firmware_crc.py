@@ -1,4 +1,4 @@
-"""The AVR build's MAVLink CRC (avr-libc's hand-written _crc_ccitt_update, core/mavlink_cfg.h) equals
+"""The AVR build's MAVLink CRC (a table in flash, core/mavlink_cfg.h and core/crc_table.cpp) equals
 the reference CRC-16/MCRF4XX (pymavlink's x25crc) and the generated C's formula on random data, and
 costs fewer cycles.
 

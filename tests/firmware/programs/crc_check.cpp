@@ -1,5 +1,5 @@
-/* CRC check firmware: the AVR build's MAVLink CRC (crc_accumulate from core/mavlink_cfg.h, avr-libc's
- * _crc_ccitt_update) beside the generated C's formula, on bytes from the host.
+/* CRC check firmware: the AVR build's MAVLink CRC (crc_accumulate from core/mavlink_cfg.h, the table
+ * of core/crc_table.cpp) beside the generated C's formula, on bytes from the host.
  * Protocol on USART0 (500000 baud, polled): the host sends u8 n then n bytes (n = 0: 256); the
  * firmware answers 'c', u16 CRC (fast), u16 CRC (generated C's formula), u32 cycles (fast), u32
  * cycles (formula), little-endian. Cycles: Timer1 at prescaler 1 around crc_calculate's loop. */
