@@ -123,7 +123,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scenario", default="rect")
     parser.add_argument("--controller", default="ah2")
     parser.add_argument("--no-thread", action="store_true", help="recording on the loop's thread (as before)")
-    parser.add_argument("--gate", action="store_true", help="the writer thread gated (runs while the loop waits)")
     parser.add_argument("--switch-interval", type=float, default=None, help="sys.setswitchinterval (s)")
     ns = parser.parse_args(argv)
     from hil.session import SessionConfig, runner
@@ -155,8 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if ns.switch_interval:
             sys.setswitchinterval(ns.switch_interval)
-        session = runner.Session(cfg, **({"record_thread": False} if ns.no_thread else {}),
-                                 **({"record_gate": True} if ns.gate else {}))
+        session = runner.Session(cfg, **({"record_thread": False} if ns.no_thread else {}))
         t0 = time.perf_counter()
         cpu0 = time.process_time()
         result = session.run()

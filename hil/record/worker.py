@@ -9,11 +9,6 @@ order, that the same calls made in the loop would write. It runs while the loop 
 bridge (a blocking pipe read releases the GIL). The Recorder's flush-every-second runs on that
 thread as before, so a killed session loses at most the last second and the few periods queued.
 
-``gated=True`` keeps the two from sharing the GIL turn by turn: the writer starts a posted call
-only while the loop waits (between ``open_gate()`` and ``close_gate()``, around the wait for the
-firmware, and while a full queue holds the loop back), and the interpreter's switch interval is
-shortened meanwhile so the loop has the GIL back soon after its pipe read returns.
-
 An error on the thread (a full disk: RecordingError) stops the work and is raised in the loop by
 the next ``hand_over()``, ``drain()`` or ``close()``. ``threaded=False`` runs each call at once
 (the session does so with a live view and in real time, where a GIL hand-over from the writer could
@@ -24,31 +19,19 @@ from __future__ import annotations
 
 import functools
 import queue
-import sys
 import threading
 from typing import Any, Callable
-
-
-GATED_SWITCH_S = 5e-5      # the switch interval while a gated writer runs (CPython's default: 5 ms)
 
 
 class RecordingWorker:
     """Runs posted calls in order, on a writer thread (``threaded``) or at once."""
 
-    def __init__(self, threaded: bool = True, max_batches: int = 64, gated: bool = False):
+    def __init__(self, threaded: bool = True, max_batches: int = 64):
         self.threaded = threaded
-        self.gated = threaded and gated
-        self._gate = threading.Event()             # set: the writer may start its next call
-        if not self.gated:
-            self._gate.set()
-        self._switch_before: float | None = None
         self.error: BaseException | None = None     # raised once in the loop; the work stays stopped
         self.failed = False
         self._batch: list[tuple[Callable, tuple]] = []
         self._closed = False
-        if self.gated:
-            self._switch_before = sys.getswitchinterval()
-            sys.setswitchinterval(GATED_SWITCH_S)
         if threaded:
             self._queue: queue.Queue = queue.Queue(maxsize=max_batches)
             self._thread = threading.Thread(target=self._run, name="hil-recording", daemon=True)
@@ -68,24 +51,7 @@ class RecordingWorker:
             self._raise()
         if self._batch and self.threaded:
             batch, self._batch = self._batch, []
-            if self.gated and self._queue.full():  # the writer is behind: let it run while the loop waits
-                self._gate.set()
-                try:
-                    self._queue.put(batch)
-                finally:
-                    self._gate.clear()
-            else:
-                self._queue.put(batch)
-
-    def open_gate(self) -> None:
-        """The loop is about to wait for the firmware: a gated writer may run."""
-        if self.gated:
-            self._gate.set()
-
-    def close_gate(self) -> None:
-        """The loop runs again: a gated writer stops before its next call."""
-        if self.gated:
-            self._gate.clear()
+            self._queue.put(batch)
 
     def drain(self) -> None:
         """Wait until everything posted has run (then the recorder and the twin's figures are complete)."""
@@ -94,7 +60,6 @@ class RecordingWorker:
                 self._raise()
             return
         self.hand_over()
-        self._ungate()
         self._queue.join()
         if self.error is not None:
             self._raise()
@@ -107,19 +72,10 @@ class RecordingWorker:
             self.drain()
         finally:
             self._closed = True
-            self._ungate()
             if self.threaded:
                 self._batch = []
                 self._queue.put(None)
                 self._thread.join()
-
-    def _ungate(self) -> None:
-        """From now on the writer runs freely (drain, close), and the switch interval is back."""
-        self.gated = False
-        self._gate.set()
-        if self._switch_before is not None:
-            sys.setswitchinterval(self._switch_before)
-            self._switch_before = None
 
     def _raise(self) -> None:
         error, self.error = self.error, None
@@ -132,10 +88,7 @@ class RecordingWorker:
                 if batch is None:
                     return
                 if not self.failed:
-                    gate = self._gate
                     for fn, args in batch:
-                        if not gate.is_set():
-                            gate.wait()
                         fn(*args)
             except BaseException as exc:  # handed to the loop, which reports it
                 self.failed = True

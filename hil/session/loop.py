@@ -82,11 +82,7 @@ class ControlLoop:
             hand_over()                       # the recording of the period so far runs while the firmware does
             if realtime:
                 t_k = port.now_ns()           # when it really left: jitter and latency are measured from here
-            self.worker.open_gate()           # a gated writer runs only while the loop waits for the firmware
-            try:
-                reply_ns, reply = self._await_actuator(seq, t_k, dt_ns, realtime)
-            finally:
-                self.worker.close_gate()
+            reply_ns, reply = self._await_actuator(seq, t_k, dt_ns, realtime)
             miss = reply_ns is None or reply_ns > t_k + dt_ns
             answered = reply is not None and not reply.status & STATUS_LINK_LOSS
             if reply is not None:

@@ -30,7 +30,7 @@ class Session:
 
     def __init__(self, config: SessionConfig, progress: Callable[[float, float, dict], None] | None = None,
                  live=None, mavlink_forward: str | None = None, record_thread: bool = True,
-                 pin_core: bool = True, record_gate: bool = False):
+                 pin_core: bool = True):
         self.cfg = config
         self.live_config = live                  # hil.live.server.LiveConfig: serve a live view, or None
         self.mavlink_forward = mavlink_forward   # 'udp:HOST:PORT': mirror the firmware's bytes, or None
@@ -58,8 +58,7 @@ class Session:
         self.port = FirmwarePort(config, encoder, self._log, self.faults)
         # the recording, the twin and the Foxglove channels on a writer thread; at once with a live view and in
         # real time (a GIL hand-over from the writer can take milliseconds: a deadline's worth at 100 Hz)
-        self.worker = RecordingWorker(threaded=live is None and record_thread and not config.is_realtime,
-                                      gated=record_gate)
+        self.worker = RecordingWorker(threaded=live is None and record_thread and not config.is_realtime)
         self.loop = ControlLoop(self.port, config, self.faults, self.agreement, progress=progress, worker=self.worker)
 
     @property

@@ -66,41 +66,6 @@ def test_the_queue_holds_the_loop_back_when_the_writer_is_behind():
     worker.close()
 
 
-def test_a_gated_writer_runs_only_while_the_loop_waits():
-    import sys
-
-    before = sys.getswitchinterval()
-    seen = []
-    worker = RecordingWorker(gated=True)
-    assert sys.getswitchinterval() < before          # the loop gets the GIL back soon after its waits
-    worker.post(seen.append, 1)
-    worker.hand_over()
-    threading.Event().wait(0.2)
-    assert seen == []                                # the loop has not waited yet
-    worker.open_gate()
-    for _ in range(100):
-        if seen:
-            break
-        threading.Event().wait(0.01)
-    worker.close_gate()
-    assert seen == [1]
-    worker.post(seen.append, 2)
-    worker.drain()                                   # drain opens the gate for good
-    assert seen == [1, 2]
-    worker.close()
-    assert sys.getswitchinterval() == before
-
-
-def test_a_gated_writer_behind_holds_the_loop_back_and_runs_meanwhile():
-    seen = []
-    worker = RecordingWorker(max_batches=1, gated=True)
-    for k in range(5):                               # the gate never opened: a full queue opens it
-        worker.post(seen.append, k)
-        worker.hand_over()
-    worker.close()
-    assert seen == list(range(5))
-
-
 def test_posted_recorder_writes_on_the_thread(tmp_path):
     rec = Recorder(tmp_path / "w.mcap")
     worker = RecordingWorker()
@@ -128,12 +93,10 @@ def test_session_through_the_writer_thread_records_what_the_loop_did(tmp_path, a
     from hil.session import Session, SessionConfig
 
     paths = {}
-    for threaded, gated in ((False, False), (True, False), (True, True)):
-        paths[threaded, gated] = tmp_path / f"t{int(threaded)}{int(gated)}.mcap"
+    for threaded in (False, True):
+        paths[threaded] = tmp_path / f"t{int(threaded)}.mcap"
         result = Session(SessionConfig(target="sim", scenario="rect", controller="ah2", duration_s=1.0,
-                                       record=paths[threaded, gated], elf=avr_elf), record_thread=threaded,
-                         record_gate=gated).run()
+                                       record=paths[threaded], elf=avr_elf), record_thread=threaded).run()
         assert result.ok
-    assert _messages(paths[True, False]) == _messages(paths[False, False])
-    assert _messages(paths[True, True]) == _messages(paths[False, False])
-    assert len(_messages(paths[True, False])) > 1000
+    assert _messages(paths[True]) == _messages(paths[False])
+    assert len(_messages(paths[True])) > 1000
