@@ -22,16 +22,10 @@ from pathlib import Path
 
 
 from hil.link.bridge import BridgeClient, BridgeConfig
+from hil.bench.bridge_replay import recorded_tx, replay_runs
 from hil.paths import FIRMWARE_ELF, REPO_ROOT
 
-NS_PER_S = 1_000_000_000
 CLK_TCK = os.sysconf("SC_CLK_TCK")
-
-
-def recorded_tx(path: Path) -> list[tuple[int, bytes]]:
-    from hil.record import open_recording
-
-    return [(p.link_ns, p.data) for _, _, _, p in open_recording(path).iter_messages(["/link/tx"])]
 
 
 def cpu_seconds(pid: int) -> float:
@@ -45,12 +39,8 @@ def run_once(bridge: Path, elf: Path, tx: list[tuple[int, bytes]]) -> dict:
     try:
         freq, cycle, sleep = br.hello.freq, 0, 0
         wall0, cpu0 = time.perf_counter(), cpu_seconds(br._proc.pid)
-        for link_ns, data in tx:
-            target = -(-link_ns * freq // NS_PER_S)
-            if target > cycle:
-                r = br.run(target)
-                cycle, sleep = r.cycle, r.sleep_cycles
-            br.queue_tx(data)
+        for r in replay_runs(br, tx):
+            cycle, sleep = r.cycle, r.sleep_cycles
         cpu = cpu_seconds(br._proc.pid) - cpu0
         wall = time.perf_counter() - wall0
     finally:

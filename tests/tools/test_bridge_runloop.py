@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+from hil.bench.bridge_replay import recorded_tx, replay_runs
 from hil.link.bridge import BridgeClient, BridgeConfig
 from hil.paths import BRIDGE_BINARY, FIRMWARE_ELF, REPO_ROOT, make_bridge
 
@@ -25,28 +26,10 @@ TAIL_CYCLES = 320_000          # 20 ms after the last frame: its reply is comple
 SESSION_NS = 10 * NS_PER_S     # the part of the recording replayed
 
 
-def recorded_tx(path: Path) -> list[tuple[int, bytes]]:
-    """(link_ns, bytes) of every rig -> firmware write of a --target sim recording."""
-    from hil.record import open_recording
-
-    rec = open_recording(path)
-    return [(p.link_ns, p.data) for _, _, _, p in rec.iter_messages(["/link/tx"]) if p.link_ns < SESSION_NS]
-
-
 def replay(bridge: BridgeClient, tx: list[tuple[int, bytes]]) -> list[tuple]:
-    """Every run reply of the session, as tuples; also checks the firmware kept answering."""
-    freq = bridge.hello.freq
-    replies, cycle = [], 0
-    for link_ns, data in tx:
-        target = -(-link_ns * freq // NS_PER_S)
-        if target > cycle:
-            r = bridge.run(target)
-            replies.append((r.cycle, r.state, r.tx_queued, r.sleep_cycles, r.rx, r.rx_cycles))
-            cycle = r.cycle
-        bridge.queue_tx(data)
-    r = bridge.run(cycle + TAIL_CYCLES)
-    replies.append((r.cycle, r.state, r.tx_queued, r.sleep_cycles, r.rx, r.rx_cycles))
-    return replies
+    """Every run reply of the session, as tuples."""
+    return [(r.cycle, r.state, r.tx_queued, r.sleep_cycles, r.rx, r.rx_cycles)
+            for r in replay_runs(bridge, tx, TAIL_CYCLES)]
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +37,7 @@ def session_tx():
     make_bridge()
     if not FIRMWARE_ELF.exists():
         pytest.fail(f"{FIRMWARE_ELF} is missing: run make build")
-    return recorded_tx(GOLDEN)
+    return recorded_tx(GOLDEN, SESSION_NS)
 
 
 def test_run_loop_matches_one_instruction_per_run(session_tx):

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+from hil.bench.bridge_replay import recorded_tx, replay_runs
 from hil.link.bridge import BridgeClient, BridgeConfig
 from hil.paths import BRIDGE_BINARY, FIRMWARE_ELF, REPO_ROOT, make_bridge
 
@@ -30,31 +31,14 @@ def version(binary: Path) -> str:
     return subprocess.run([str(binary), "--version"], capture_output=True, text=True, check=True).stdout.strip()
 
 
-def recorded_tx(path: Path, until_ns: int | None = None) -> list[tuple[int, bytes]]:
-    """(link_ns, bytes) of every rig -> firmware write of a --target sim recording."""
-    from hil.record import open_recording
-
-    return [(p.link_ns, p.data) for _, _, _, p in open_recording(path).iter_messages(["/link/tx"])
-            if until_ns is None or p.link_ns < until_ns]
-
-
 def replay(cfg: BridgeConfig, tx: list[tuple[int, bytes]]) -> list[tuple]:
     """Every run reply of the session, as tuples."""
     bridge = BridgeClient(cfg)
     try:
-        freq, replies, cycle = bridge.hello.freq, [], 0
-        for link_ns, data in tx:
-            target = -(-link_ns * freq // NS_PER_S)
-            if target > cycle:
-                r = bridge.run(target)
-                replies.append((r.cycle, r.state, r.tx_queued, r.sleep_cycles, r.rx, r.rx_cycles))
-                cycle = r.cycle
-            bridge.queue_tx(data)
-        r = bridge.run(cycle + TAIL_CYCLES)
-        replies.append((r.cycle, r.state, r.tx_queued, r.sleep_cycles, r.rx, r.rx_cycles))
+        return [(r.cycle, r.state, r.tx_queued, r.sleep_cycles, r.rx, r.rx_cycles)
+                for r in replay_runs(bridge, tx, TAIL_CYCLES)]
     finally:
         bridge.close()
-    return replies
 
 
 @pytest.fixture(scope="module")
