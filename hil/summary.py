@@ -20,18 +20,21 @@ def unwrap_u16(samples) -> int:
     return total
 
 
+MIN_RATE_S = 1e-3
+
+
 def link_figures(tx, rx, telemetry, duration_s: float, baud: int, sim: bool) -> dict:
     """Bytes per second and utilisation each way, frames and errors on each side."""
     bits = 11 if sim else 10      # simavr always adds a parity bit to the UART frame
-    dur = max(duration_s, 1e-9)
+    dur = duration_s if duration_s >= MIN_RATE_S else None   # no rate over less than a millisecond: null
     fw = {name: unwrap_u16(getattr(m, name) for m in telemetry)
           for name in ("frames_ok", "crc_errors", "rejected", "seq_gaps", "overruns", "link_losses")}
     out = {
         "frames_tx": tx.frames, "frames_rx": rx.frames,
         "bytes_tx": tx.bytes, "bytes_rx": rx.bytes,
-        "bytes_per_s_tx": tx.bytes / dur, "bytes_per_s_rx": rx.bytes / dur,
-        "link_utilization_tx": tx.bytes * bits / dur / baud,
-        "link_utilization_rx": rx.bytes * bits / dur / baud,
+        "bytes_per_s_tx": tx.bytes / dur if dur else None, "bytes_per_s_rx": rx.bytes / dur if dur else None,
+        "link_utilization_tx": tx.bytes * bits / dur / baud if dur else None,
+        "link_utilization_rx": rx.bytes * bits / dur / baud if dur else None,
         "rig_crc_errors": rx.crc_errors, "rig_rejected": rx.rejected, "rig_seq_gaps": rx.seq_gaps,
         "fw_frames_ok": fw["frames_ok"], "fw_crc_errors": fw["crc_errors"], "fw_rejected": fw["rejected"],
         "fw_seq_gaps": fw["seq_gaps"], "fw_overruns": fw["overruns"], "fw_link_losses": fw["link_losses"],
@@ -39,7 +42,7 @@ def link_figures(tx, rx, telemetry, duration_s: float, baud: int, sim: bool) -> 
     }
     out["crc_errors"] = out["rig_crc_errors"] + out["fw_crc_errors"]
     out["seq_gaps"] = out["rig_seq_gaps"] + out["fw_seq_gaps"]
-    out["link_utilization"] = max(out["link_utilization_tx"], out["link_utilization_rx"])
+    out["link_utilization"] = max(out["link_utilization_tx"], out["link_utilization_rx"]) if dur else None
     return out
 
 
@@ -55,6 +58,10 @@ def telemetry_freshness(telemetry, end_s: float, steps: int, telem_div: int) -> 
             "fw_telemetry_received": len(telemetry), "fw_telemetry_expected": steps // max(1, telem_div)}
 
 
+
+
+def _percent(v) -> str:
+    return _fmt(None if v is None else 100 * v)
 
 
 def _fmt(v) -> str:
@@ -106,8 +113,8 @@ def session_rows(flat: dict) -> list[tuple[str, object, str]]:
         ("rms odometry error (fw est - true)", f.get("rms_odometry_error_m"), "m"),
         ("energy (sum tau^2 dt)", f.get("energy_tau2"), "N^2 m^2 s"),
         ("boundary contacts", f.get("boundary_contacts"), ""),
-        ("link rig->fw", f"{_fmt(f.get('bytes_per_s_tx'))} B/s, {_fmt(100 * f.get('link_utilization_tx', 0))} %", ""),
-        ("link fw->rig", f"{_fmt(f.get('bytes_per_s_rx'))} B/s, {_fmt(100 * f.get('link_utilization_rx', 0))} %", ""),
+        ("link rig->fw", f"{_fmt(f.get('bytes_per_s_tx'))} B/s, {_percent(f.get('link_utilization_tx'))} %", ""),
+        ("link fw->rig", f"{_fmt(f.get('bytes_per_s_rx'))} B/s, {_percent(f.get('link_utilization_rx'))} %", ""),
         ("frames tx / rx", f"{f.get('frames_tx')} / {f.get('frames_rx')}", ""),
         ("firmware counters (fw)", _freshness(f), ""),
         ("CRC errors fw / rig", f"{f.get('fw_crc_errors')} / {f.get('rig_crc_errors')}", ""),
