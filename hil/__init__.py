@@ -4,7 +4,7 @@ Subpackages: ``hil.link`` (transports), ``hil.record`` (MCAP), and the session
 and command-line modules on top of them.
 
 May import: plant and the standard library. Layers (tests/meta/test_layers.py): base modules
-(errors, paths, params, timeout, elf, dialect, protocol, signing, timing, summary) < link, record,
+(errors, paths, params, settings, timeout, elf, dialect, protocol, signing, timing, summary) < link, record,
 board < faults < replay, plots < session < check, campaign, pytest_plugin < bench < cli.
 """
 

@@ -1,12 +1,13 @@
 """pytest plugin: fixtures for writing your own HIL tests against sim, host or a board.
 
-    def test_tracks_rect(hil_session):
-        result = hil_session(scenario="rect", controller="ah2", duration_s=20)
-        assert result.metrics["rms_position_error_m"] < 0.05
+    def test_tracks_the_field(hil_session):
+        result = hil_session(duration_s=20)        # hil.settings' defaults: the robot profile on the field, AH2
+        assert result.ok, result.failure
 
 Choose the target with ``pytest --hil-target sim|host|/dev/ttyACM0`` (or the
 HIL_TARGET environment variable); the default is ``sim``. Every session is
-recorded to the test's tmp_path, and the path is in ``result.record``.
+recorded to the test's tmp_path, and the path is in ``result.record``. A field not given takes
+hil.settings' default, the same as ``hil run``'s (docs/settings.md).
 ``result.ok`` is the session verdict (``result.failure`` names the failed criterion);
 pass ``verdict=hil.session.VerdictCriteria(...)`` to relax it for a faulted session.
 """
@@ -16,7 +17,10 @@ from __future__ import annotations
 import os
 
 import pytest
-from .params import DEFAULT_BAUD
+
+from . import settings
+
+DEFAULT_BAUD = settings.default("baud")
 
 
 def pytest_addoption(parser):

@@ -32,10 +32,12 @@ class SimResult:
 
 
 def controller_params_for(cfg: WorldConfig, params: ControllerParams) -> ControllerParams:
-    """The controller params with CTRL_MODE and CTRL_RATE set from the WorldConfig."""
+    """The parameters the run's controller uses: ``params`` (params.toml's defaults, or a table of the caller's)
+    under the profile's table (the robot's encoder counts, [profiles.NAME], the arena's walls), under the run's
+    explicit ones (cfg.params: a spec's, --param), which win; CTRL_MODE and CTRL_RATE from the WorldConfig."""
     mode = CONTROLLER_NAMES[cfg.controller]
     return params.replace(**{"CTRL_MODE": mode, "CTRL_RATE": cfg.control_rate_hz, "ENC_CPR": effective_cpr(cfg),
-                             **profile_params(cfg.profile, cfg.robot_toml, cfg.scenario)})
+                             **profile_params(cfg.profile, cfg.robot_toml, cfg.scenario), **cfg.params})
 
 
 def run_closed_loop(cfg: WorldConfig, controller_params: ControllerParams) -> SimResult:

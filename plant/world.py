@@ -47,6 +47,7 @@ class WorldConfig:
     cpr: float = field(default_factory=lambda: param_table().default("ENC_CPR"))   # encoder counts/rev
     profile: str = "paper"        # paper: the ideal robot; robot: Table 6's parts (plant/robot.toml)
     robot_toml: Optional[str] = None   # the robot profile's parameter file (default plant/robot.toml)
+    params: dict = field(default_factory=dict)   # explicit controller parameters (a spec's, --param): over the profile's table
 
     def __post_init__(self) -> None:
         if self.profile not in PROFILES:

@@ -134,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
         tmp = tempfile.TemporaryDirectory(prefix="breakdown-")
         record = Path(tmp.name) / "b.mcap"
     cfg = SessionConfig(target="sim", scenario=ns.scenario, controller=ns.controller, uncertainty=0.2,
-                        variation="const", duration_s=ns.duration, record=record)
+                        variation="const", duration_s=ns.duration, record=record, profile="paper")
     timer = PartTimer()
     instrument(timer)
     bridge_cpu = {}

@@ -73,8 +73,8 @@ def measure(duration_s: float = 60.0, runs: int = 1000, big_n: int = 1000, round
         t0 = time.perf_counter()
         run_batch(jobs)
         put(f"batched_n{n}", n * duration_s / (time.perf_counter() - t0))
-    spec = CampaignSpec(name="bench", controller=["h2", "ah2"], uncertainty=[0.2], duration_s=[duration_s],
-                        seeds=list(range(runs // 2)))
+    spec = CampaignSpec(name="bench", profile=["paper"], scenario=["rect"], controller=["h2", "ah2"],
+                        uncertainty=[0.2], duration_s=[duration_s], seeds=list(range(runs // 2)))
     out["campaign_runs"] = len(spec.expand())
     pools = {}
     try:
@@ -95,7 +95,8 @@ def measure(duration_s: float = 60.0, runs: int = 1000, big_n: int = 1000, round
             cold = run_campaign(spec, Path(tmp) / "cold.parquet", [], jobs=2, progress=False)
             put("campaign_2_workers_cold", cold.sim_rate)
             if full_rect_runs > 0:
-                whole = CampaignSpec(name="bench-full-rect", controller=["h2", "ah2"], uncertainty=[0.2],
+                whole = CampaignSpec(name="bench-full-rect", profile=["paper"], scenario=["rect"],
+                                     controller=["h2", "ah2"], uncertainty=[0.2],
                                      seeds=list(range(max(1, full_rect_runs // 2))))
                 res = run_campaign(whole, Path(tmp) / "full.parquet", [], jobs=2, progress=False)
                 out["full_rect_runs"], out["full_rect_wall_s"] = len(whole.expand()), res.wall_s

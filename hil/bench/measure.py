@@ -38,7 +38,7 @@ def sim_session(duration_s: float, record: Path | None, elf: Path | None, baud: 
     from hil.session import Session, SessionConfig
 
     cfg = SessionConfig(target="sim", scenario="rect", controller="ah2", duration_s=duration_s, record=record,
-                        elf=elf, baud=baud, rate_hz=rate_hz)
+                        elf=elf, baud=baud, rate_hz=rate_hz, profile="paper")
     result = Session(cfg).run()
     flat = result.flat()
     if not result.ok:

@@ -95,7 +95,7 @@ def _reference_jobs(run: RunSpec, params_by_set: dict):
     check_profile(run)
     cfg = WorldConfig(scenario=run.scenario, controller=run.controller, uncertainty=run.uncertainty,
                       variation=run.variation, seed=run.seed, control_rate_hz=run.rate_hz, duration_s=run.duration_s,
-                      profile=run.profile)
+                      profile=run.profile, params=dict(run.params))      # the row's params win over the profile's
     if run.params not in params_by_set:
         params_by_set[run.params] = ControllerParams.from_toml(**dict(run.params))
     return cfg, params_by_set[run.params]

@@ -32,8 +32,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
+from .. import settings
 from ..errors import ConfigError
-from ..session import CONTROLLERS, SCENARIOS, VARIATIONS, REPO_ROOT
+from ..session import REPO_ROOT
 from plant.profiles import PROFILES, ROBOT_TOML     # paper (the paper's ideal robot) and robot (Table 6's parts)
 
 TARGETS = ("reference", "sim", "host")
@@ -129,15 +130,16 @@ class CampaignSpec:
 
     name: str = "campaign"
     target: list = field(default_factory=lambda: ["reference"])
-    scenario: list = field(default_factory=lambda: ["rect"])
-    controller: list = field(default_factory=lambda: ["h2", "ah2"])
-    profile: list = field(default_factory=lambda: ["paper"])
-    uncertainty: list = field(default_factory=lambda: [0.2])
-    variation: list = field(default_factory=lambda: ["const"])
-    duration_s: list = field(default_factory=lambda: [None])
+    # an axis the spec does not give is hil.settings' default (both controllers: a campaign compares them)
+    scenario: list = field(default_factory=lambda: [settings.default("scenario")])
+    controller: list = field(default_factory=lambda: list(settings.COMPARED))
+    profile: list = field(default_factory=lambda: [settings.default("profile")])
+    uncertainty: list = field(default_factory=lambda: [settings.default("uncertainty")])
+    variation: list = field(default_factory=lambda: [settings.default("variation")])
+    duration_s: list = field(default_factory=lambda: [settings.default("duration_s")])
     firmware: list = field(default_factory=list)     # ELFs / host binaries: an axis for sim and host runs
-    seeds: list = field(default_factory=lambda: [0])
-    rate_hz: float = 100.0
+    seeds: list = field(default_factory=lambda: [settings.default("seed")])
+    rate_hz: float = settings.default("rate_hz")
     params: dict = field(default_factory=dict)
     gates: list = field(default_factory=list)
     fail_seeds: list = field(default_factory=list)   # seeds whose runs fail on purpose
@@ -147,21 +149,22 @@ class CampaignSpec:
         """Every axis value known and in range; ConfigError (exit 2) naming the first bad one."""
         from ..params import ParamTable
 
-        checks = (("target", TARGETS), ("scenario", SCENARIOS), ("controller", tuple(CONTROLLERS)),
-                  ("variation", VARIATIONS), ("profile", PROFILES))
-        for axis, allowed in checks:
+        if not self.target or any(t not in TARGETS for t in self.target):
+            raise ConfigError(f"campaign axis target: {self.target!r} is not a list of {', '.join(TARGETS)}",
+                              f"use {', '.join(TARGETS)}")
+        for axis in settings.GRID_AXES:          # hil.settings' choices and ranges, as on the command line
             values = getattr(self, axis)
             if not values:
-                raise ConfigError(f"campaign axis {axis} is empty", f"give at least one of {', '.join(allowed)}")
+                raise ConfigError(f"campaign axis {axis} is empty", f"give at least one value, e.g. "
+                                                                   f"{axis} = [{settings.default(axis)!r}]")
             for v in values:
-                if v not in allowed:
-                    raise ConfigError(f"campaign axis {axis}: unknown value {v!r}", f"use {', '.join(allowed)}")
-        for u in self.uncertainty:
-            if not isinstance(u, (int, float)) or not 0.0 <= u <= 0.9:
-                raise ConfigError(f"campaign axis uncertainty: {u!r} is out of range", "give fractions in [0, 0.9]")
-        for d in self.duration_s:
-            if d is not None and not (isinstance(d, (int, float)) and d > 0):
-                raise ConfigError(f"campaign axis duration_s: {d!r} must be positive seconds", "e.g. 20.0")
+                try:
+                    settings.check(axis, v)
+                except ConfigError as exc:
+                    raise ConfigError(f"campaign axis {axis}: {exc.problem}", exc.fix) from None
+        for seed in self.seeds:
+            settings.check("seed", seed)
+        settings.check("rate_hz", self.rate_hz)
         table = ParamTable.load()
         for name, values in self.params.items():
             if not values:

@@ -13,6 +13,7 @@ import re
 import sys
 from pathlib import Path
 
+from .. import settings
 from ..errors import ConfigError
 
 
@@ -40,12 +41,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument("--quiet", action="store_true", help="no progress line")
     r.add_argument("--json", action="store_true", help="print the outcome as JSON")
     g = r.add_argument_group("grid (each overrides the spec's axis; comma-separated values)")
-    for axis in ("target", "scenario", "controller", "profile", "uncertainty", "variation", "duration"):
-        g.add_argument(f"--{axis}", default=None, metavar="V[,V...]")
-    g.add_argument("--seeds", default=None, metavar="A..B", help="e.g. 0..99 (inclusive), or 0,5,7")
-    g.add_argument("--param", action="append", default=[], metavar="NAME=V[,V...]", help="a parameter axis (repeatable)")
+    g.add_argument("--target", default=None, metavar="V[,V...]", help="reference, sim or host (default: the spec's, "
+                                                                       "else reference)")
+    settings.add_run_arguments(r, fields=(*settings.GRID_AXES, "rate_hz", "params"), grid=True,
+                               controller_default=",".join(settings.COMPARED))
+    g.add_argument("--seeds", default=None, metavar="A..B",
+                   help=f"e.g. 0..99 (inclusive), or 0,5,7 (default: the spec's, else {settings.default('seed')})")
     g.add_argument("--firmware", action="append", default=[], metavar="FILE", help="a build to run (repeatable)")
-    g.add_argument("--rate", type=float, default=None, help="control rate (Hz)")
     g.add_argument("--gate", action="append", default=[], metavar="METRIC[:A/B]:STAT<BOUND",
                    help="e.g. rms_position_error_m:ah2/h2:upper<0.5 (repeatable)")
     g.add_argument("--fail-seeds", default=None, metavar="SEEDS", help="runs of these seeds fail on purpose")

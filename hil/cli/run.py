@@ -8,10 +8,10 @@ import sys
 from pathlib import Path
 
 from ..params import ParamTable, parse_assignments
-from ..session import CONTROLLERS, SCENARIOS, VARIATIONS, Session, SessionConfig
+from .. import settings
+from ..session import Session, SessionConfig
 from ..summary import format_table, session_rows
 from ..session import VerdictCriteria
-from ..params import DEFAULT_BAUD
 
 _DEFAULT = VerdictCriteria()
 
@@ -26,43 +26,13 @@ def positive_float(text: str) -> float:
     return value
 
 
-PROFILE_HELP = {
-    "robot": "plant profile: robot (Table 6's motors, drivers, battery, slipping wheels and parts' sensors; the "
-             "board gets the robot's settings of params.toml [profiles.robot]: encoder counts, anti-windup, sensor "
-             "fusion, friction compensation, gain; the trajectories are capped at the 0.3 m/s it can follow) or "
-             "paper (the ideal robot of the paper's simulations) (default robot)",
-    "paper": "plant profile: paper (the ideal robot of the paper) or robot (Table 6's motors, drivers, battery, "
-             "slipping wheels and parts' sensors, with the board settings of params.toml [profiles.robot]) "
-             "(default paper)",
-}
-
-
-def add_session_arguments(p: argparse.ArgumentParser, default_profile: str = "paper",
-                          default_scenario: str = "rect") -> None:
-    """The options of a session-running command; `hil run` passes the robot of Table 6 in its field arena."""
+def add_session_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of a session-running command: the run settings of hil.settings (shared with `hil sim` and
+    `hil campaign run`), then the session's own."""
     p.add_argument("--target", default="sim",
                    help="sim (AVR build under simavr), host (host build on a pty), or a port: /dev/ttyACM0, "
                         "/dev/pts/N, rfc2217://host:port, socket://host:port (default: sim)")
-    p.add_argument("--scenario", default=default_scenario, choices=SCENARIOS,
-                   help=f"desired path (default {default_scenario}; "
-                        + ("the field is the arena whose walls the robot's rangers see, which bounds its dead "
-                           "reckoning; on the open-floor rect and triangle the robot profile drifts metres "
-                           "from its path over the run (README, 'The robot profile')" if default_scenario == "field"
-                           else "the paper's rectangle") + ")")
-    p.add_argument("--controller", default="ah2", choices=tuple(CONTROLLERS))
-    p.add_argument("--uncertainty", type=float, default=0.2, help="parameter offset fraction on m_p, l, I_p (default 0.2)")
-    p.add_argument("--variation", default="const", choices=VARIATIONS,
-                   help="how the true parameters differ from nominal (default const)")
-    p.add_argument("--rate", type=positive_float, default=100.0, help="control rate in Hz (default 100)")
-    p.add_argument("--baud", type=int, default=DEFAULT_BAUD, help=f"link baud rate (default {DEFAULT_BAUD}, params.toml BAUD; exact at 16 MHz)")
-    p.add_argument("--duration", type=positive_float, default=None,
-                   help="simulated seconds (default: the whole trajectory)")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--profile", default=default_profile, choices=("paper", "robot"), help=PROFILE_HELP[default_profile])
-    p.add_argument("--robot-toml", type=Path, default=None, metavar="FILE",
-                   help="the robot profile's parameters (default plant/robot.toml; copy it to change values)")
-    p.add_argument("--param", action="append", metavar="NAME=VALUE",
-                   help="set a controller parameter of firmware/params.toml (repeatable)")
+    settings.add_run_arguments(p)
     p.add_argument("--io", default="serial", choices=("serial", "pins"),
                    help="serial: the plant's sensors reach the firmware as MAVLink frames (and a real board's "
                         "way); pins: under simavr the robot board's drivers read them on their pins "
@@ -130,7 +100,7 @@ def config_from_args(args) -> SessionConfig:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_session_arguments(p, default_profile="robot", default_scenario="field")
+    add_session_arguments(p)
     p.add_argument("--record", type=Path, default=None, metavar="FILE.mcap", help="record every exchange to MCAP")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an existing --record file once the session has run to a verdict (exit 0 or 1); "

@@ -8,10 +8,12 @@ from pathlib import Path
 
 from plant.errors import PlantError
 from plant.params import ControllerParams
-from plant.profiles import PROFILES, profile
-from plant.scenarios import NAMES
-from plant.uncertainty import VARIATIONS
+from plant.profiles import profile
 from plant.world import WorldConfig
+
+from .. import settings
+from ..session.config import physics_rate_for
+from ..settings import CONTROLLERS, COMPARED
 
 # the true errors (true - desired) and the estimate's (estimate - desired: what the controller believes;
 # estimate - true: odometry), for either profile
@@ -24,29 +26,25 @@ ROBOT_JSON_KEYS = ("profile", "heading_drift_deg", "saturation_s", "current_limi
                    "ranger_timeouts", "lambda_hat_final", "lambda_hat_peak", "lambda_true_final")
 
 
+# the run settings `hil sim` takes (no link: no baud)
+SIM_SETTINGS = ("profile", "scenario", "controller", "uncertainty", "variation", "rate_hz", "duration_s", "seed",
+                "params", "robot_toml")
+
+
 class _ArgError(Exception):
     """An argument error to report in one line with exit code 2."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the `hil sim` options to a parser."""
-    parser.add_argument("--profile", default="paper", choices=PROFILES,
-                        help="paper: the ideal robot of the paper; robot: Table 6's motors, wheels and sensors (default paper)")
-    parser.add_argument("--robot-toml", metavar="FILE", default=None,
-                        help="the robot profile's parameters (default plant/robot.toml; copy it to change values)")
-    parser.add_argument("--scenario", default="rect", help=f"one of {', '.join(NAMES)} (default rect)")
-    parser.add_argument("--controller", default="both", help="h2, ah2 or both (default both)")
-    parser.add_argument("--uncertainty", type=float, default=0.2, help="fraction on m_p, l, I_p (default 0.2)")
-    parser.add_argument("--variation", default="const", help=f"one of {', '.join(VARIATIONS)} (default const)")
-    parser.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the trajectory's length)")
+    settings.add_run_arguments(parser, fields=SIM_SETTINGS, controllers=(*CONTROLLERS, "both"),
+                               controller_default="both")
     parser.add_argument("--cruise", type=float, default=None, metavar="M/S",
                         help="cruise speed of the trajectory (default: the scenario's, 0.5 m/s, field 0.3; the robot "
                              "profile caps it at the 0.3 m/s its motors can follow, plant/robot.toml [trajectory])")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the sensor noise and parameter variation")
-    parser.add_argument("--physics-rate", type=float, default=200.0, help="RK4 rate in Hz (multiple of 100)")
+    parser.add_argument("--physics-rate", type=float, default=None,
+                        help="RK4 rate in Hz, a whole multiple of --rate (default 200, or the next multiple of --rate)")
     parser.add_argument("--no-noise", action="store_true", help="turn all sensor noise off")
-    parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                        help="override a params.toml parameter, e.g. --param BETA=0.4 (repeatable)")
     parser.add_argument("--json", action="store_true", help="print metrics as JSON")
     parser.add_argument("--plot", metavar="DIR", default=None, help="write the comparison figures (PNG) to DIR")
     parser.add_argument("--table", action="store_true",
@@ -57,10 +55,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _controllers(name: str) -> list[str]:
     if name == "both":
-        return ["h2", "ah2"]
-    if name in ("h2", "ah2"):
+        return list(COMPARED)
+    if name in CONTROLLERS:
         return [name]
-    raise _ArgError(f"--controller {name!r} unknown; use h2, ah2 or both")
+    raise _ArgError(f"--controller {name!r} unknown; use {', '.join(CONTROLLERS)} or both")
 
 
 def _overrides(items: list[str]) -> dict[str, float]:
@@ -79,36 +77,41 @@ def _overrides(items: list[str]) -> dict[str, float]:
 def run(args: argparse.Namespace) -> int:
     """Run the simulation(s) of the parsed arguments; 0 on success, 2 on an argument error."""
     from plant.sim import run_closed_loop
+    try:             # hil.settings' checks, as hil run's and a campaign spec's
+        settings.check_run(**{f: getattr(args, settings.setting(f).dest) for f in SIM_SETTINGS
+                              if f not in ("controller", "params")})
+    except PlantError as exc:
+        print(f"hil sim: error: {exc}", file=sys.stderr)
+        return 2
     if args.table:
         if args.jobs < 1:
             print(f"hil sim: error: --jobs {args.jobs} must be >= 1", file=sys.stderr)
             return 2
         from .sim_table import table
         try:
-            print(table(args.profile, args.seed, args.robot_toml, args.jobs, duration_s=args.duration))
+            print(table(args.profile, args.seed, str(args.robot_toml) if args.robot_toml else None, args.jobs, duration_s=args.duration))
         except PlantError as exc:
             print(f"hil sim: error: {exc}", file=sys.stderr)
             return 2
         return 0
     try:
-        if args.scenario not in NAMES:
-            raise _ArgError(f"--scenario {args.scenario!r} unknown; use one of {', '.join(NAMES)}")
-        if args.variation not in VARIATIONS:
-            raise _ArgError(f"--variation {args.variation!r} unknown; use one of {', '.join(VARIATIONS)}")
         ctrls = _controllers(args.controller)
         if args.cruise is not None and not args.cruise > 0.0:
             raise _ArgError(f"--cruise {args.cruise!r} must be > 0 (m/s)")
         overrides = {} if args.cruise is None else {"cruise_speed": args.cruise}
-        cparams = ControllerParams.from_toml(**_overrides(args.param))
+        explicit = _overrides(args.param)                    # over the profile's table (hil.settings' precedence)
+        cparams = ControllerParams.from_toml(**explicit)
+        toml = str(args.robot_toml) if args.robot_toml is not None else None
         if args.profile == "robot":                          # a bad file or rate is an argument error, before any run
             from plant.params import RobotParams
             from plant.robot_plant import check_physics_rate
-            prof = profile(args.profile, args.robot_toml)
+            prof = profile(args.profile, toml)
             check_physics_rate(prof, RobotParams(), prof.physics.rate_hz)
+        physics = args.physics_rate if args.physics_rate is not None else physics_rate_for(args.rate, 200.0)
         cfgs = [WorldConfig(scenario=args.scenario, controller=c, uncertainty=args.uncertainty, variation=args.variation,
-                            seed=args.seed, duration_s=args.duration, physics_rate_hz=args.physics_rate,
-                            sensor_noise=not args.no_noise, profile=args.profile, robot_toml=args.robot_toml,
-                            scenario_overrides=overrides) for c in ctrls]
+                            seed=args.seed, control_rate_hz=args.rate, duration_s=args.duration, physics_rate_hz=physics,
+                            sensor_noise=not args.no_noise, profile=args.profile, robot_toml=toml,
+                            scenario_overrides=overrides, params=explicit) for c in ctrls]
     except (_ArgError, PlantError) as exc:
         print(f"hil sim: error: {exc}", file=sys.stderr)
         return 2

@@ -5,45 +5,21 @@ Used by ``SessionConfig.validate``, so API users get them as the command line do
 
 from __future__ import annotations
 
-import math
 import os
 import stat
 import sys
 from pathlib import Path
 
 from ..errors import ConfigError
+from ..settings import finite_positive   # the run settings' own checks live in hil.settings
 
-MAX_DURATION_S = 1e6             # 11.6 days of plant time: beyond it a typo, not a session
-SEED_MAX = 2**32 - 1             # the plant's and the faults' generators take 32-bit seeds
-UBRR_MAX = 4095                  # the ATmega2560's 12-bit baud register
 AVR_MACHINE = 83                 # ELF e_machine of an AVR
-
-
-def finite_positive(value, flag: str, unit: str, upper: float | None = None) -> None:
-    """A positive finite number (at most ``upper``), else ConfigError naming ``flag``."""
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
-    if not ok or (upper is not None and value > upper):
-        limit = f" up to {upper:g}" if upper is not None else ""
-        raise ConfigError(f"{flag} {value!r} is not a positive finite number{limit}", f"give {unit}, e.g. {flag} 5")
-
-
-def seed(value) -> None:
-    if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value <= SEED_MAX:
-        raise ConfigError(f"--seed {value!r} is not a whole number in [0, {SEED_MAX}]", "give e.g. --seed 1")
 
 
 def target(value) -> None:
     if not isinstance(value, str) or not value.strip():
         raise ConfigError(f"--target {value!r} names no target",
                           "give sim, host, or a serial port / pyserial URL such as /dev/ttyACM0")
-
-
-def exact_baud(baud, f_cpu: int) -> None:
-    """Only a baud the firmware's UART runs at exactly (U2X, 12-bit UBRR), as its build asserts."""
-    divisor = f_cpu // (8 * baud) if isinstance(baud, int) and not isinstance(baud, bool) and baud > 0 else 0
-    if not divisor or f_cpu % (8 * baud) or not 0 <= divisor - 1 <= UBRR_MAX:
-        raise ConfigError(f"--baud {baud!r} is not a rate the firmware's UART runs at exactly at {f_cpu / 1e6:g} MHz",
-                          "use 250000, 500000 (the default build) or 1000000 (build with make BAUD=...)")
 
 
 def regular_file(path, flag: str, what: str, missing_fix: str | None = None) -> Path:

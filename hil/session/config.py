@@ -12,15 +12,15 @@ from ..paths import FIRMWARE_ELF as DEFAULT_ELF
 from ..paths import HOST_BINARY as DEFAULT_HOST
 from ..paths import REPO_ROOT
 from ..params import ParamTable
+from .. import settings
 from . import checks
 from .verdict import VerdictCriteria
 from plant.wire import CONTROLLER_NAMES, HilStatus
-from ..params import DEFAULT_BAUD
 
 STATUS_LINK_LOSS = int(HilStatus.LINK_LOSS)   # from the dialect (plant.wire)
-SCENARIOS = ("rect", "triangle", "field")
+SCENARIOS = settings.SCENARIOS                 # the choice lists of hil.settings, the one place they live
 CONTROLLERS = CONTROLLER_NAMES                 # h2, ah2 -> HIL_CONTROLLER values, from the dialect
-VARIATIONS = ("none", "const", "step", "sin")
+VARIATIONS = settings.VARIATIONS
 IO_MODES = ("serial", "pins")
 
 __all__ = ["SessionConfig", "DEFAULT_ELF", "DEFAULT_HOST", "REPO_ROOT", "STATUS_LINK_LOSS", "SCENARIOS",
@@ -29,17 +29,18 @@ __all__ = ["SessionConfig", "DEFAULT_ELF", "DEFAULT_HOST", "REPO_ROOT", "STATUS_
 
 @dataclass
 class SessionConfig:
-    """Everything that defines a session; recorded as the file's metadata."""
+    """Everything that defines a session; recorded as the file's metadata. The run settings' defaults and
+    checks are hil.settings' (docs/settings.md), the same as the command line's."""
 
     target: str = "sim"                  # sim | host | a device path or pyserial URL
-    scenario: str = "rect"
-    controller: str = "ah2"
-    uncertainty: float = 0.2
-    variation: str = "const"
-    rate_hz: float = 100.0
-    baud: int = DEFAULT_BAUD             # params.toml [constants] BAUD
-    duration_s: float | None = None      # None: the whole trajectory
-    seed: int = 1
+    scenario: str = settings.default("scenario")
+    controller: str = settings.default("controller")
+    uncertainty: float = settings.default("uncertainty")
+    variation: str = settings.default("variation")
+    rate_hz: float = settings.default("rate_hz")
+    baud: int = settings.default("baud")             # params.toml [constants] BAUD
+    duration_s: float | None = settings.default("duration_s")      # None: the whole trajectory
+    seed: int = settings.default("seed")
     record: Path | None = None
     realtime: bool | None = None         # None: lockstep for sim/host, real time for boards
     elf: Path | None = None
@@ -54,31 +55,17 @@ class SessionConfig:
     signing_key: Path | None = None      # sign PARAM_SET / HIL_RESET (MAVLink 2) with this key file
     overwrite: bool = False              # replace an existing recording (only if the session runs to a verdict)
     verdict: VerdictCriteria = field(default_factory=VerdictCriteria)   # when the session passes
-    profile: str = "paper"               # plant profile: paper (the ideal robot) or robot (Table 6's parts)
-    robot_toml: Path | None = None       # the robot profile's parameter file (default plant/robot.toml)
+    profile: str = settings.default("profile")   # robot (Table 6's parts) or paper (the ideal robot)
+    robot_toml: Path | None = settings.default("robot_toml")   # the robot profile's file (None: plant/robot.toml)
     io: str = "serial"                   # serial: sensors over the link; pins: on the robot board's pins (sim only)
     pin_faults: list[str] = field(default_factory=list)   # --io pins: parts failing at the pins (hil.session.pins)
 
     def validate(self, table: ParamTable) -> None:
         """Reject unknown names, out-of-range numbers and unusable files with a message that says what to do."""
         checks.target(self.target)
-        if self.scenario not in SCENARIOS:
-            raise ConfigError(f"unknown scenario '{self.scenario}'", f"choose one of {', '.join(SCENARIOS)}")
-        if self.controller not in CONTROLLERS:
-            raise ConfigError(f"unknown controller '{self.controller}'", "choose h2 or ah2")
-        if self.variation not in VARIATIONS:
-            raise ConfigError(f"unknown variation '{self.variation}'", f"choose one of {', '.join(VARIATIONS)}")
-        if not 0.0 <= self.uncertainty <= 0.9:
-            raise ConfigError(f"--uncertainty {self.uncertainty} is out of range", "give a fraction in [0, 0.9], e.g. 0.2")
-        spec = table["CTRL_RATE"]
-        if not spec.min <= self.rate_hz <= spec.max:
-            raise ConfigError(f"--rate {self.rate_hz} Hz is out of range", f"give {spec.min:g} to {spec.max:g} Hz")
-        checks.exact_baud(self.baud, int(table.constants["F_CPU_HZ"]))
-        if self.duration_s is not None:
-            checks.finite_positive(self.duration_s, "--duration", "seconds of simulated time", checks.MAX_DURATION_S)
+        settings.check_run(**{s.field: getattr(self, s.field) for s in settings.SETTINGS if s.field != "params"})
         checks.finite_positive(self.timeout_s, "--timeout", "seconds")
         checks.finite_positive(self.handshake_timeout_s, "--timeout", "seconds")
-        checks.seed(self.seed)
         checks.profile(self.profile, self.robot_toml)
         for name, value in self.params.items():
             table.check(name, value)

@@ -32,7 +32,7 @@ def test_sketch_builds_against_the_arduino_core(sketch_elf):
 
 
 def test_sketch_runs_a_session_under_simavr(sketch_elf, bridge_binary):
-    cfg = SessionConfig(target="sim", scenario="rect", controller="ah2", uncertainty=0.2, variation="const",
+    cfg = SessionConfig(profile="paper", target="sim", scenario="rect", controller="ah2", uncertainty=0.2, variation="const",
                         duration_s=2.0, seed=3, elf=sketch_elf)
     res = Session(cfg).run()
     assert res.ok

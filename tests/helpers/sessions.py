@@ -16,7 +16,7 @@ def record_sim_session(folder: Path, avr_elf: Path, duration_s: float) -> Path:
     elf = folder / "fw.elf"
     shutil.copy(avr_elf, elf)
     path = folder / "run.mcap"
-    Session(SessionConfig(target="sim", scenario="rect", controller="ah2", duration_s=duration_s, record=path,
+    Session(SessionConfig(profile="paper", target="sim", scenario="rect", controller="ah2", duration_s=duration_s, record=path,
                           elf=elf)).run()
     return path
 

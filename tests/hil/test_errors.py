@@ -13,7 +13,7 @@ def test_there_is_one_config_error():
     with pytest.raises(hil.errors.ConfigError):
         WorldConfig(variation="wobble")                       # raised by the plant
     with pytest.raises(plant.errors.ConfigError):
-        SessionConfig(variation="wobble").validate(ParamTable.load())   # raised by the rig
+        SessionConfig(profile="paper", scenario="rect", variation="wobble").validate(ParamTable.load())   # raised by the rig
 
 
 def test_user_errors_are_one_line_with_the_exit_code():

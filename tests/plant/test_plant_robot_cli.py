@@ -23,12 +23,11 @@ def test_robot_profile_prints_its_figures_and_the_paper_profile_keeps_its_keys(c
     obj = json.loads(out)
     assert rc == 0 and set(obj) == set(cli_sim.JSON_KEYS) | set(cli_sim.ROBOT_JSON_KEYS) and obj["profile"] == "robot"
     assert obj["electrical_energy_j"] > 0.0 and 15.0 < obj["battery_v_final"] < 16.8
-    rc, out, _ = _run(["--scenario", "field", "--controller", "ah2", "--duration", "1", "--json"], capsys)
+    rc, out, _ = _run(["--profile", "paper", "--scenario", "field", "--controller", "ah2", "--duration", "1", "--json"], capsys)
     assert rc == 0 and set(json.loads(out)) == set(cli_sim.JSON_KEYS)
     assert _run(["--cruise", "0", "--duration", "1"], capsys)[0] == 2
-    with pytest.raises(SystemExit) as exc:
-        _run(["--profile", "moon"], capsys)
-    assert exc.value.code == 2
+    rc, _, err = _run(["--profile", "moon"], capsys)      # refused where every setting is checked: hil.settings
+    assert rc == 2 and "unknown profile 'moon'" in err and err.count("\n") == 1
 
 
 def test_profile_is_checked_and_names_its_encoder():

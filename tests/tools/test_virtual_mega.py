@@ -249,7 +249,7 @@ def test_session_over_the_rfc2217_front_resets_with_the_rigs_dtr_pulse(make_boar
     board = make_board()
     front = Rfc2217Front(board.port, on_reset=lambda line: board.command("dtr")).start()
     try:
-        res = Session(SessionConfig(target=front.url, scenario="rect", controller="h2", duration_s=1.0,
+        res = Session(SessionConfig(profile="paper", target=front.url, scenario="rect", controller="h2", duration_s=1.0,
                                     realtime=True)).run()
     finally:
         front.stop()

@@ -11,7 +11,7 @@ from hil.errors import ConfigError
 from hil.campaign.results import read_results
 from hil.campaign.spec import default_spec_path, load_spec, parse_seeds, spec_from_dict
 
-GRID = ["--target", "reference", "--scenario", "rect", "--controller", "h2,ah2", "--uncertainty", "0,0.2",
+GRID = ["--target", "reference", "--profile", "paper", "--scenario", "rect", "--controller", "h2,ah2", "--uncertainty", "0,0.2",
         "--variation", "const", "--duration", "3", "--jobs", "1", "--quiet"]
 
 
@@ -305,7 +305,7 @@ def test_progress_counts_failures_rate_and_prices_the_eta_by_cost():
 
 def test_progress_on_stderr_of_a_real_campaign(tmp_path, capsys):
     """The progress line of a campaign with both loops ends with every run counted and its aggregate rate."""
-    rc = main(["campaign", "run", "--out", str(tmp_path / "p.parquet"), "--profile", "paper,robot", "--duration", "1",
+    rc = main(["campaign", "run", "--out", str(tmp_path / "p.parquet"), "--profile", "paper,robot", "--scenario", "rect", "--duration", "1",
                "--seeds", "0..1", "--controller", "h2,ah2", "--uncertainty", "0.2", "--jobs", "1", "--json"])
     cap = capsys.readouterr()
     assert rc == 0, cap.err
@@ -328,7 +328,7 @@ def test_host_and_sim_campaign_records_one_mcap_per_run(tmp_path, host_binary, a
 
     rec = tmp_path / "mcap"
     rc = main(["campaign", "run", "--out", str(tmp_path / "s.parquet"), "--target", "host,sim", "--controller", "h2,ah2",
-               "--profile", "paper,robot", "--duration", "1", "--seeds", "3", "--record-dir", str(rec), "--jobs", "1",
+               "--profile", "paper,robot", "--scenario", "rect", "--duration", "1", "--seeds", "3", "--record-dir", str(rec), "--jobs", "1",
                "--quiet"])
     rows = read_results(tmp_path / "s.parquet")[0]
     assert rc == 0, [r["error"] for r in rows]
@@ -363,7 +363,8 @@ def test_a_parameter_the_kernel_does_not_model_takes_the_per_run_loop(tmp_path):
     from plant.sim import run_closed_loop
     from plant.world import WorldConfig
 
-    rc = main(["campaign", "run", "--out", str(tmp_path / "l.parquet"), "--controller", "ah2", "--uncertainty", "0.5",
+    rc = main(["campaign", "run", "--out", str(tmp_path / "l.parquet"), "--profile", "paper", "--scenario", "rect", "--controller", "ah2",
+               "--uncertainty", "0.5",
                "--param", "LAM_PROJECT=0,1", "--duration", "2", "--seeds", "0", "--jobs", "1", "--quiet"])
     rows = read_results(tmp_path / "l.parquet")[0]
     assert rc == 0 and {(r["param_LAM_PROJECT"], r["loop"]) for r in rows} == {(0.0, "batch"), (1.0, "per_run")}

@@ -18,7 +18,7 @@ from hil.cli import main
 
 pytestmark = pytest.mark.slow
 BIN = Path(sys.executable).parent
-GRID = ["--target", "reference", "--scenario", "rect", "--controller", "h2,ah2", "--uncertainty", "0,0.2",
+GRID = ["--target", "reference", "--profile", "paper", "--scenario", "rect", "--controller", "h2,ah2", "--uncertainty", "0,0.2",
         "--duration", "4", "--seeds", "0..2", "--quiet"]
 
 
@@ -93,7 +93,7 @@ def test_local_dask_and_inline_give_identical_tables(tmp_path, dask_address, cap
 def test_sim_target_on_dask_workers_runs_the_shipped_elf(tmp_path, dask_address, avr_elf, bridge_binary):
     """A sim run on a Dask worker: the ELF travels with the task and is checked by sha256 there."""
     out = tmp_path / "sim.parquet"
-    rc = main(["campaign", "run", "--out", str(out), "--dask", dask_address, "--target", "sim", "--scenario", "rect",
+    rc = main(["campaign", "run", "--out", str(out), "--dask", dask_address, "--target", "sim", "--profile", "paper", "--scenario", "rect",
                "--controller", "ah2", "--duration", "1", "--seeds", "0", "--quiet", "--firmware", str(avr_elf),
                "--record-dir", str(tmp_path / "mcap")])
     rows, _ = read_results(out)
@@ -123,7 +123,7 @@ def test_interrupted_campaign_resumes_without_redoing_rows(tmp_path):
     """SIGINT mid-way: exit 130 with the finished rows on disk; --resume runs only the rest; the final table
     equals an uninterrupted campaign's."""
     out = tmp_path / "r.parquet"
-    grid = ["--target", "reference", "--scenario", "rect", "--controller", "h2,ah2", "--uncertainty", "0.2",
+    grid = ["--target", "reference", "--profile", "paper", "--scenario", "rect", "--controller", "h2,ah2", "--uncertainty", "0.2",
             "--duration", "200", "--seeds", "0..19", "--jobs", "1", "--batch", "1", "--quiet"]
     proc = subprocess.Popen([str(BIN / "hil"), "campaign", "run", "--out", str(out), "--checkpoint", "0", *grid],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

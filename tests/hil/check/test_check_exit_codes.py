@@ -129,7 +129,7 @@ def test_session_summary_and_check_share_one_timing_function(tmp_path, avr_elf):
 
     assert hil.summary.timing_figures is hil.timing.timing_figures
     path = tmp_path / "one.mcap"
-    res = Session(SessionConfig(target="sim", scenario="rect", controller="ah2", duration_s=1.0, record=path,
+    res = Session(SessionConfig(profile="paper", target="sim", scenario="rect", controller="ah2", duration_s=1.0, record=path,
                                 elf=avr_elf)).run()
     fig = timing_figures(load_run(path))
     for key in ("steps", "step_cycles_min", "step_cycles_median", "step_cycles_p99", "step_cycles_max"):

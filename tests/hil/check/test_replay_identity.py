@@ -15,7 +15,7 @@ from hil.session import Session, SessionConfig
 
 def _record(tmp, target, **kw):
     path = tmp / f"src-{target}.mcap"
-    Session(SessionConfig(target=target, scenario="rect", controller="ah2", duration_s=2.0, record=path,
+    Session(SessionConfig(profile="paper", target=target, scenario="rect", controller="ah2", duration_s=2.0, record=path,
                           **kw)).run()
     return path
 

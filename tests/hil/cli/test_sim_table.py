@@ -13,7 +13,7 @@ def _sim(argv, capsys):
 
 
 def test_table_has_a_row_per_configuration_with_both_errors(capsys):
-    rc, cap = _sim(["--table", "--profile", "robot", "--duration", "0.5", "--jobs", "2"], capsys)
+    rc, cap = _sim(["--table", "--profile", "robot", "--seed", "0", "--duration", "0.5", "--jobs", "2"], capsys)
     assert rc == 0, cap.err
     lines = cap.out.strip().splitlines()
     assert lines[0].startswith("Profile robot, seed 0, the first 0.5 s") and "--duration 0.5" in lines[0]

@@ -15,7 +15,7 @@ RELAXED = VerdictCriteria(min_reply_fraction=0.5)
 
 
 def host(tmp_path, name, **kw):
-    cfg = SessionConfig(target="host", seed=3, record=tmp_path / f"{name}.mcap", **kw)
+    cfg = SessionConfig(profile="paper", scenario="rect", target="host", seed=3, record=tmp_path / f"{name}.mcap", **kw)
     session = Session(cfg)
     return session, session.run()
 
@@ -42,7 +42,7 @@ def test_a_stall_on_the_host_build_is_survived(tmp_path, host_binary):
 
 
 def test_a_timed_reset_fires_on_session_time(tmp_path, host_binary):
-    s = Session(SessionConfig(target="host", duration_s=3.0, faults=["reset@1s"], record=tmp_path / "r.mcap"))
+    s = Session(SessionConfig(profile="paper", scenario="rect", target="host", duration_s=3.0, faults=["reset@1s"], record=tmp_path / "r.mcap"))
     with pytest.raises(SessionFailed, match="reset"):
         s.run()
     events = [(log, p["message"]) for _, log, _, p in open_recording(tmp_path / "r.mcap").iter_messages(["/events"])]

@@ -25,6 +25,7 @@ def run(tmp_path, name, cls=Session, **kw):
     kw.setdefault("target", "sim")
     kw.setdefault("scenario", "rect")
     kw.setdefault("seed", 3)
+    kw.setdefault("profile", "paper")
     cfg = SessionConfig(record=tmp_path / f"{name}.mcap", **kw)
     session = cls(cfg)
     result = session.run()
@@ -112,7 +113,7 @@ def test_stall_zeroes_torques_within_three_periods_and_control_resumes(tmp_path,
 
 def test_a_stall_longer_than_the_timeout_ends_the_session_never_hangs(tmp_path, avr_elf):
     # a 500 ms stall of the wire against a 0.3 s timeout: the session ends with LinkTimeout (exit 2)
-    cfg = SessionConfig(target="sim", duration_s=3.0, timeout_s=0.3, faults=["stall=500ms@1s"], record=tmp_path / "s.mcap")
+    cfg = SessionConfig(profile="paper", scenario="rect", target="sim", duration_s=3.0, timeout_s=0.3, faults=["stall=500ms@1s"], record=tmp_path / "s.mcap")
     s = Session(cfg)
     with pytest.raises(LinkTimeout, match="nothing from the firmware for 0.3 s") as exc:
         s.run()

@@ -183,8 +183,8 @@ def test_session_with_the_key_runs_and_without_it_is_refused(signed_build, tmp_p
     key_path = tmp_path / "rig.key"
     key_path.write_bytes(key)
     key_path.chmod(0o600)
-    res = Session(SessionConfig(target="host", host_binary=binary, duration_s=0.5, signing_key=key_path,
+    res = Session(SessionConfig(profile="paper", scenario="rect", target="host", host_binary=binary, duration_s=0.5, signing_key=key_path,
                                 record=tmp_path / "signed.mcap")).run()
     assert res.ok and res.timing["steps"] == 50 and res.link["fw_rejected"] == 0
     with pytest.raises(LinkTimeout, match="PARAM_VALUE acknowledging"):
-        Session(SessionConfig(target="host", host_binary=binary, duration_s=0.5, timeout_s=1.0)).run()
+        Session(SessionConfig(profile="paper", scenario="rect", target="host", host_binary=binary, duration_s=0.5, timeout_s=1.0)).run()

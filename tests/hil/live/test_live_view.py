@@ -50,7 +50,7 @@ def test_a_websocket_client_receives_the_plants_true_poses(tmp_path, avr_elf):
     rec = tmp_path / "live.mcap"
     url: list[str] = []
     live = LiveConfig(port=0, announce=url.append, wait_for_viewer_s=30.0)
-    session = Session(SessionConfig(target="sim", duration_s=1.0, record=rec), live=live)
+    session = Session(SessionConfig(profile="paper", scenario="rect", target="sim", duration_s=1.0, record=rec), live=live)
     out: dict = {}
 
     def client():

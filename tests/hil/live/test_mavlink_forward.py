@@ -58,7 +58,7 @@ def test_mavutil_receives_the_forwarded_firmware_stream(tmp_path, avr_elf, capsy
     try:
         assert listener.stdout.readline().strip() == "ready"
         rec = tmp_path / "fwd.mcap"
-        session = Session(SessionConfig(target="sim", duration_s=0.5, record=rec),
+        session = Session(SessionConfig(profile="paper", scenario="rect", target="sim", duration_s=0.5, record=rec),
                           mavlink_forward=f"udp:127.0.0.1:{port}")
         assert session.run().ok
         listener.stdin.write("done\n")

@@ -20,7 +20,7 @@ from hil.session import Session, SessionConfig
 @pytest.fixture(scope="module")
 def session(tmp_path_factory, avr_elf):
     path = tmp_path_factory.mktemp("fox") / "field.mcap"
-    result = Session(SessionConfig(target="sim", scenario="field", duration_s=1.0, record=path)).run()
+    result = Session(SessionConfig(profile="paper", target="sim", scenario="field", duration_s=1.0, record=path)).run()
     return path, result.flat()
 
 

@@ -72,7 +72,7 @@ def test_info_on_a_host_recording_shows_session_time(tmp_path, host_binary):
     from hil.session import Session, SessionConfig
 
     rec = tmp_path / "host.mcap"
-    Session(SessionConfig(target="host", duration_s=1.0, record=rec)).run()
+    Session(SessionConfig(profile="paper", scenario="rect", target="host", duration_s=1.0, record=rec)).run()
     d = info_of(rec)
     assert d["session_s"] == pytest.approx(1.0, abs=0.011)        # 100 steps of 10 ms, whatever the wall time
     assert d["log_clock"] == "wall"

@@ -95,7 +95,7 @@ def test_session_through_the_writer_thread_records_what_the_loop_did(tmp_path, a
     paths = {}
     for threaded in (False, True):
         paths[threaded] = tmp_path / f"t{int(threaded)}.mcap"
-        result = Session(SessionConfig(target="sim", scenario="rect", controller="ah2", duration_s=1.0,
+        result = Session(SessionConfig(profile="paper", target="sim", scenario="rect", controller="ah2", duration_s=1.0,
                                        record=paths[threaded], elf=avr_elf), record_thread=threaded).run()
         assert result.ok
     assert _messages(paths[True]) == _messages(paths[False])

@@ -15,7 +15,7 @@ from hil.session import Session, SessionConfig
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory, avr_elf):
     path = tmp_path_factory.mktemp("picture") / "field.mcap"
-    Session(SessionConfig(target="sim", scenario="field", duration_s=1.0, record=path)).run()
+    Session(SessionConfig(profile="paper", target="sim", scenario="field", duration_s=1.0, record=path)).run()
     return path
 
 

@@ -32,7 +32,7 @@ CASES = {
     "ctrl-rate-against-rate": (["--param", "CTRL_RATE=50", "--rate", "100"], {"params": {"CTRL_RATE": 50.0}},
                                ["CTRL_RATE=50", "--rate 100", "--rate 50"]),
     "robot-toml-with-paper": (["--profile", "paper", "--robot-toml", str(ROOT / "plant" / "robot.toml")],
-                              {"robot_toml": ROOT / "plant" / "robot.toml"}, ["--robot-toml", "--profile robot"]),
+                              {"profile": "paper", "robot_toml": ROOT / "plant" / "robot.toml"}, ["--robot-toml", "--profile robot"]),
     "robot-toml-missing": (["--profile", "robot", "--robot-toml", str(ROOT / "no-such.toml")],
                            {"profile": "robot", "robot_toml": ROOT / "no-such.toml"}, ["robot profile file", "not found"]),
     "robot-toml-incomplete": (["--profile", "robot", "--robot-toml", str(ROOT / "firmware" / "params.toml")],
@@ -65,8 +65,8 @@ def test_session_config_refuses_the_same(name, avr_elf):
 
 @pytest.mark.parametrize("baud", [250000, 500000, 1000000, 2000000])
 def test_exact_bauds_are_accepted(baud):
-    SessionConfig(baud=baud).validate(ParamTable.load())
+    SessionConfig(profile="paper", scenario="rect", baud=baud).validate(ParamTable.load())
 
 
 def test_ctrl_rate_equal_to_rate_is_accepted():
-    SessionConfig(rate_hz=50.0, params={"CTRL_RATE": 50.0}).validate(ParamTable.load())
+    SessionConfig(profile="paper", scenario="rect", rate_hz=50.0, params={"CTRL_RATE": 50.0}).validate(ParamTable.load())

@@ -8,7 +8,7 @@ def test_user_hil_test_runs_against_sim(pytester, avr_elf, bridge_binary):
         """
         def test_tracks(hil_session, hil_target):
             assert hil_target == "sim"
-            result = hil_session(scenario="rect", controller="ah2", duration_s=1.0)
+            result = hil_session(profile="paper", scenario="rect", controller="ah2", duration_s=1.0)
             assert result.ok and result.timing["steps"] == 100
             assert result.metrics["rms_position_error_m"] < 0.05
             assert result.record.endswith(".mcap")

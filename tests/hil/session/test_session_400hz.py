@@ -102,5 +102,5 @@ def test_the_plant_integrates_at_a_whole_multiple_of_the_control_rate():
     from hil.session.config import SessionConfig, physics_rate_for
 
     assert [physics_rate_for(r, 200.0) for r in (100.0, 50.0, 400.0, 30.0)] == [200.0, 200.0, 400.0, 210.0]
-    assert SessionConfig(target="sim", rate_hz=400.0).world_config().physics_rate_hz == 400.0
-    assert SessionConfig(target="sim").world_config().physics_rate_hz == 200.0   # 100 Hz as before
+    assert SessionConfig(profile="paper", scenario="rect", target="sim", rate_hz=400.0).world_config().physics_rate_hz == 400.0
+    assert SessionConfig(profile="paper", scenario="rect", target="sim").world_config().physics_rate_hz == 200.0   # 100 Hz as before

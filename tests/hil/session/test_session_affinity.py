@@ -29,7 +29,7 @@ def test_rig_and_bridge_on_one_core_while_the_session_runs(pin, avr_elf):
         if not seen:
             seen.append((os.sched_getaffinity(0), os.sched_getaffinity(_bridge_pid(holder["s"]))))
 
-    session = Session(SessionConfig(target="sim", duration_s=0.5, elf=avr_elf), progress=progress, pin_core=pin)
+    session = Session(SessionConfig(profile="paper", scenario="rect", target="sim", duration_s=0.5, elf=avr_elf), progress=progress, pin_core=pin)
     holder["s"] = session
     assert session.run().ok
     rig, bridge = seen[0]

@@ -32,7 +32,7 @@ def host_pty(host_binary):
 
 
 def test_host_lockstep_session_tracks_and_matches_reference(tmp_path, host_binary):
-    res = Session(SessionConfig(target="host", scenario="rect", controller="ah2", duration_s=5.0, seed=3,
+    res = Session(SessionConfig(profile="paper", target="host", scenario="rect", controller="ah2", duration_s=5.0, seed=3,
                                 record=tmp_path / "host.mcap")).run()
     assert res.ok and res.identity["board"] == "host"
     assert res.timing["steps"] == 500
@@ -47,7 +47,7 @@ def test_host_lockstep_session_tracks_and_matches_reference(tmp_path, host_binar
 
 def test_host_lockstep_torques_are_reproducible(tmp_path, host_binary):
     def torques(name):
-        res = Session(SessionConfig(target="host", duration_s=2.0, seed=5, record=tmp_path / name)).run()
+        res = Session(SessionConfig(profile="paper", scenario="rect", target="host", duration_s=2.0, seed=5, record=tmp_path / name)).run()
         from hil.record import open_recording
 
         return [p["torque"] for _, _, _, p in open_recording(res.record).iter_messages(["/mavlink/rx/HIL_ACTUATOR"])]
@@ -119,7 +119,7 @@ def rfc2217_url(host_pty):
 
 
 def test_rfc2217_session_against_host_build(rfc2217_url, tmp_path):
-    res = Session(SessionConfig(target=rfc2217_url, scenario="rect", controller="h2", duration_s=2.0,
+    res = Session(SessionConfig(profile="paper", target=rfc2217_url, scenario="rect", controller="h2", duration_s=2.0,
                                 realtime=True, reset_on_open=False, record=tmp_path / "rfc.mcap",
                                 verdict=LOADED_MACHINE)).run()
     assert res.ok and res.identity["board"] == "host"
@@ -129,7 +129,7 @@ def test_rfc2217_session_against_host_build(rfc2217_url, tmp_path):
 
 
 def test_realtime_session_is_paced_by_the_wall_clock(tmp_path, host_binary):
-    res = Session(SessionConfig(target="host", duration_s=1.0, seed=2, realtime=True,
+    res = Session(SessionConfig(profile="paper", scenario="rect", target="host", duration_s=1.0, seed=2, realtime=True,
                                 record=tmp_path / "rt.mcap", verdict=LOADED_MACHINE)).run()
     assert res.ok and res.timing["steps"] == 100
     assert res.wall_s >= 0.95                     # 1 s of plant time takes 1 s of wall time

@@ -114,9 +114,9 @@ def test_faults_at_the_pins_reach_the_firmware(fault, least, frozen_robot_elf):
 
 def test_bad_pin_fault_is_refused():
     with pytest.raises(ConfigError, match="bad --pin-fault"):
-        SessionConfig(target="sim", profile="robot", io="pins", pin_faults=["encoder_stuck:7"]).validate(ParamTable.load())
+        SessionConfig(scenario="rect", target="sim", profile="robot", io="pins", pin_faults=["encoder_stuck:7"]).validate(ParamTable.load())
     with pytest.raises(ConfigError, match="needs --io pins"):
-        SessionConfig(target="sim", profile="robot", pin_faults=["imu_nak"]).validate(ParamTable.load())
+        SessionConfig(scenario="rect", target="sim", profile="robot", pin_faults=["imu_nak"]).validate(ParamTable.load())
 
 
 def test_parts_are_declared_with_their_state_before_boot(pins_recording):

@@ -12,7 +12,7 @@ from conftest import ROOT
 
 
 def test_robot_profile_session_sets_encoder_cpr_and_records_profile(tmp_path, host_binary):
-    res = Session(SessionConfig(target="host", profile="robot", duration_s=2.0, seed=3,
+    res = Session(SessionConfig(scenario="rect", target="host", profile="robot", duration_s=2.0, seed=3,
                                 record=tmp_path / "robot.mcap")).run()
     assert res.timing["steps"] == 200
     assert res.flat()["profile"] == "robot" and res.metrics["profile"] == "robot"
@@ -41,7 +41,7 @@ def test_robot_profile_session_sets_encoder_cpr_and_records_profile(tmp_path, ho
 
 
 def test_paper_profile_keeps_the_parameter_cpr(tmp_path, host_binary):
-    res = Session(SessionConfig(target="host", duration_s=0.5, seed=3, record=tmp_path / "paper.mcap")).run()
+    res = Session(SessionConfig(profile="paper", scenario="rect", target="host", duration_s=0.5, seed=3, record=tmp_path / "paper.mcap")).run()
     meta = open_recording(res.record).metadata
     assert meta["hil.session"]["profile"] == "paper"
     assert float(meta["hil.params"]["ENC_CPR"]) == 1320.0
@@ -62,7 +62,7 @@ def test_hil_run_summary_names_the_profile(host_binary):
 def test_robot_profile_in_the_loop_under_simavr(tmp_path, avr_elf):
     """The AVR build under simavr drives the robot profile's motors: duties agree with the float64 twin
     within one step, the plant runs on them, and the step (now with stage 6) stays inside 20,000 cycles."""
-    res = Session(SessionConfig(target="sim", profile="robot", duration_s=2.0, seed=4,
+    res = Session(SessionConfig(scenario="rect", target="sim", profile="robot", duration_s=2.0, seed=4,
                                 record=tmp_path / "robot-sim.mcap")).run()
     assert res.timing["steps"] == 200 and res.identity["board"] == "avr"
     assert res.timing["step_cycles_max"] <= 20_000, res.timing["step_cycles_max"]

@@ -21,7 +21,7 @@ def recordings(tmp_path_factory, avr_elf, bridge_binary):
     out = {}
     for name, faults in (("clean", []), ("faulted", FAULTS)):
         path = tmp / f"{name}.mcap"
-        res = Session(SessionConfig(target="sim", duration_s=2.0, seed=4, record=path, faults=faults,
+        res = Session(SessionConfig(profile="paper", scenario="rect", target="sim", duration_s=2.0, seed=4, record=path, faults=faults,
                                     verdict=VerdictCriteria(min_reply_fraction=0.5))).run()
         out[name] = (path, res)
     return out
@@ -82,6 +82,6 @@ def test_the_session_writes_exactly_the_listed_metadata_keys(tmp_path, avr_elf):
     from hil.session.metadata import SESSION_METADATA_KEYS
 
     rec = tmp_path / "meta.mcap"
-    Session(SessionConfig(target="sim", duration_s=0.2, record=rec, verdict=VerdictCriteria(min_steps=1))).run()
+    Session(SessionConfig(profile="paper", scenario="rect", target="sim", duration_s=0.2, record=rec, verdict=VerdictCriteria(min_steps=1))).run()
     written = open_recording(rec).metadata["hil.session"]
     assert sorted(written) == sorted(SESSION_METADATA_KEYS)

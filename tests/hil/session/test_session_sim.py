@@ -14,7 +14,7 @@ DURATION_S = 3.0
 
 
 def run_session(tmp_path, name, **kw):
-    cfg = SessionConfig(target="sim", scenario="rect", controller="ah2", uncertainty=0.2, variation="const",
+    cfg = SessionConfig(profile="paper", target="sim", scenario="rect", controller="ah2", uncertainty=0.2, variation="const",
                         duration_s=DURATION_S, seed=7, record=tmp_path / f"{name}.mcap", **kw)
     return Session(cfg).run()
 

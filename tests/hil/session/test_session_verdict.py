@@ -23,6 +23,8 @@ from conftest import ROOT
 def session(**kw):
     kw.setdefault("target", "sim")
     kw.setdefault("duration_s", 1.0)
+    kw.setdefault("profile", "paper")
+    kw.setdefault("scenario", "rect")
     return Session(SessionConfig(**kw)).run()
 
 
