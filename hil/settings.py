@@ -266,7 +266,9 @@ def defaults_markdown() -> str:
     for s in SETTINGS:
         lines.append(f"| {s.field} | `{s.flag}` | {s.shown_default()} | {s.allowed()} | {s.unit} |")
     lines += ["", f"`hil sim` and a campaign with no controller named run both ({', '.join(COMPARED)}): their job "
-                  "is the comparison.", "",
+                  "is the comparison. `plant.world.WorldConfig`, the plant library's own constructor, keeps its",
+              "defaults (the paper profile on rect, seed 0) for the plant's tests; `hil sim`, campaigns and",
+              "`SessionConfig.world_config()` give it every setting explicitly.", "",
               "## Precedence", "",
               "A controller parameter takes, lowest first: the built-in default (`firmware/params.toml`), the",
               "profile's table (`[profiles.NAME]`, with the robot's encoder counts and the field's walls), the spec",

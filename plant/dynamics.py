@@ -1,4 +1,4 @@
-"""Equations of motion of the mecanum robot (paper eq. 1 as read in shared/notes/model.md).
+"""Equations of motion of the mecanum robot (paper eq. 1 as read in docs/model.md).
 
 G(p) p'' + K(p, p') p' + X^T F f = X^T tau, with tau = wheel torques / r (N).
 The numpy functions (G, K, X, Omega, G0) are for clarity and tests; `accel` and
