@@ -242,7 +242,7 @@ def add_run_arguments(p: argparse.ArgumentParser, fields: tuple = tuple(BY_FIELD
             axis = s.field in GRID_AXES
             g.add_argument(s.flag, dest=s.dest, default=None, metavar="V[,V...]" if axis else None,
                            type=None if axis else s.from_text,
-                           help=f"{s.help}{where}; " + ("comma-separated values make an axis " if axis else "")
+                           help=f"{s.help}{where}" + ("; comma-separated values make an axis " if axis else " ")
                                 + f"(default: the spec's, else {shown})")
         elif s.field == "params":
             g.add_argument(s.flag, dest=s.dest, action="append", default=[], metavar="NAME=VALUE", help=s.help)

@@ -179,3 +179,24 @@ def test_campaign_rows_run_what_they_say_and_rerun_bit_for_bit(tmp_path, capsys)
 def test_the_defaults_table_in_docs_is_the_models():
     """docs/settings.md is generated: `python -m hil.settings --markdown > docs/settings.md`."""
     assert (ROOT / "docs" / "settings.md").read_text() == settings.defaults_markdown()
+
+
+def test_a_recording_states_the_parameters_that_ran(tmp_path, host_binary):
+    """A host session of the robot profile with BETA=2.0: the board, its recording and the float64 twin all
+    have 2.0 over the profile's 0.2, and the rest of the profile's table under it."""
+    from hil.record import open_recording
+    from hil.session import Session
+
+    runs = {}
+    for name, params in (("given", {"BETA": 2.0}), ("profile", {})):
+        res = Session(SessionConfig(target="host", profile="robot", scenario="field", controller="h2",
+                                    duration_s=1.0, params=params, record=tmp_path / f"{name}.mcap")).run()
+        meta = open_recording(res.record).metadata
+        runs[name] = (res, {k: float(v) for k, v in meta["hil.params"].items()}, meta["hil.session"])
+        assert res.reference["ref_torque_max_abs_err"] < 1e-3, name     # the twin ran what the board ran
+    (res, in_force, session), (base, base_force, _) = runs["given"], runs["profile"]
+    assert in_force["BETA"] == 2.0 and base_force["BETA"] == ROBOT_TABLE["BETA"]
+    assert in_force["FRIC"] == base_force["FRIC"] == ROBOT_TABLE["FRIC"]
+    assert in_force["GAMMA_1"] == param_table().default("GAMMA_1")
+    assert session["params"] == "BETA=2.0"
+    assert res.metrics["rms_position_error_m"] != base.metrics["rms_position_error_m"]
