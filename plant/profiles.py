@@ -20,6 +20,38 @@ RPM = 2.0 * math.pi / 60.0
 
 
 @dataclass(frozen=True)
+class BodyParams:
+    """Table 6's body by its parts: chassis plate, wheels, motors, batteries, electronics; where the wheels sit.
+
+    plant/robot_body.py derives the platform's mass, centre of mass and inertia (the true RobotParams)."""
+
+    chassis_kg: float
+    chassis_length_m: float
+    chassis_width_m: float
+    wheel_kg: float
+    wheel_diameter_m: float
+    wheel_gyration: float
+    half_wheelbase_m: float
+    half_track_m: float
+    motor_kg: float
+    motor_inset_m: float
+    battery_motor_kg: float
+    battery_logic_kg: float
+    electronics_kg: float
+    battery_offset_m: float
+
+    @property
+    def wheel_radius(self) -> float:
+        """r (m): half the wheel diameter."""
+        return 0.5 * self.wheel_diameter_m
+
+    @property
+    def lever(self) -> float:
+        """L = half wheelbase + half track (m): the mecanum kinematics' yaw term for wheels on a rectangle."""
+        return self.half_wheelbase_m + self.half_track_m
+
+
+@dataclass(frozen=True)
 class MotorParams:
     """DC gearmotor, everything referred to the output (wheel) shaft. R, Ke, Kt are derived."""
 
@@ -180,6 +212,7 @@ class TrajectoryLimits:
 class RobotProfile:
     """Every model of the robot profile."""
 
+    body: BodyParams
     motor: MotorParams
     driver: DriverParams
     battery: BatteryParams
@@ -204,7 +237,7 @@ class RobotProfile:
 _SECTIONS = {"motor": MotorParams, "driver": DriverParams, "battery": BatteryParams,
              "wheel_friction": WheelFrictionParams, "traction": TractionParams, "physics": PhysicsParams,
              "imu": ImuParams, "ranger": RangerParams, "encoder": EncoderParams,
-             "trajectory": TrajectoryLimits}
+             "trajectory": TrajectoryLimits, "body": BodyParams}
 
 
 def load_robot(path: Optional[Path] = None) -> RobotProfile:
@@ -232,6 +265,14 @@ def load_robot(path: Optional[Path] = None) -> RobotProfile:
     for name, v in prof.trajectory.caps().items():
         if not (isinstance(v, (int, float)) and v > 0.0):
             raise ConfigError(f"{p} [trajectory] {name}={v!r} must be > 0")
+    b = prof.body
+    for name in ("chassis_kg", "chassis_length_m", "chassis_width_m", "wheel_kg", "wheel_diameter_m",
+                 "wheel_gyration", "half_wheelbase_m", "half_track_m"):
+        if not getattr(b, name) > 0.0:
+            raise ConfigError(f"{p} [body] {name}={getattr(b, name)!r} must be > 0")
+    for name in ("motor_kg", "motor_inset_m", "battery_motor_kg", "battery_logic_kg", "electronics_kg"):
+        if not getattr(b, name) >= 0.0:
+            raise ConfigError(f"{p} [body] {name}={getattr(b, name)!r} must be >= 0")
     if prof.ranger.fire_mode not in ("sequential", "together"):
         raise ConfigError(f"{p} [ranger] fire_mode={prof.ranger.fire_mode!r}; use sequential or together")
     return prof

@@ -27,11 +27,11 @@ S_ENERGY, S_SLIPT, S_SLIPD, S_CLIM, S_DRVPK = 33, 34, 35, 36, 37
 N_S = 38
 
 # ---- constants layout --------------------------------------------------------------------------------------
-(C_MT, C_ML, C_IZZ, C_SCHUR, C_L, C_R, C_IS, C_COM, C_A,            # BodyCoeffs (change with the parameters)
+(C_MT, C_ML, C_IZZ, C_SCHUR, C_L, C_R, C_IS, C_COM, C_AX, C_AY,    # BodyCoeffs (change with the parameters)
  C_MU, C_COG, C_IVS, C_VS, C_TC, C_TV, C_BAND, C_BRK,               # traction, wheel friction
  C_RES, C_KE, C_KT, C_ETA, C_VD0, C_RD, C_ILIM,                     # MotorConsts order (plant.motor)
- C_CELLS, C_RINT, C_CAP, C_GRAV) = range(28)
-N_C = 28
+ C_CELLS, C_RINT, C_CAP, C_GRAV) = range(29)
+N_C = 29
 
 
 def profile_constants(prof, gravity: float) -> tuple:
@@ -45,7 +45,7 @@ def profile_constants(prof, gravity: float) -> tuple:
 
 def constants(k, fixed: tuple) -> np.ndarray:
     """The constants array of a BodyCoeffs k (they change with the true parameters) and profile_constants."""
-    return np.array((k.Mt, k.ml, k.Izz, k.schur, k.L, k.r, k.Is, k.com, k.a) + fixed, dtype=np.float64)
+    return np.array((k.Mt, k.ml, k.Izz, k.schur, k.L, k.r, k.Is, k.com, k.ax, k.ay) + fixed, dtype=np.float64)
 
 
 @njit(cache=True)
@@ -78,9 +78,11 @@ def normal_loads(C, abx, aby):
     W = C[C_MT] * C[C_GRAV]
     mx = W * C[C_COM] - C[C_MT] * abx * h
     my = W * C[C_COM] - C[C_MT] * aby * h
-    q = 1.0 / (4.0 * C[C_A])
+    # wheels at (+-a, +-b): N_i = W/4 + mx x_i / (4 a^2) + my y_i / (4 b^2) (the least-squares split of a rigid plate)
+    qx, qy = 1.0 / (4.0 * C[C_AX]), 1.0 / (4.0 * C[C_AY])
     base = 0.25 * W
-    n0, n1, n2, n3 = base + q * (mx + my), base + q * (mx - my), base + q * (-mx + my), base + q * (-mx - my)
+    px, py = qx * mx, qy * my
+    n0, n1, n2, n3 = base + (px + py), base + (px - py), base + (-px + py), base + (-px - py)
     return (n0 if n0 > 0.0 else 0.0, n1 if n1 > 0.0 else 0.0, n2 if n2 > 0.0 else 0.0, n3 if n3 > 0.0 else 0.0)
 
 

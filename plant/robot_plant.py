@@ -7,11 +7,12 @@ axis (physical force; sqrt(2) f_tau in the paper's tau units), with N_i the whee
 share of the centre of mass at body (c, c), plus load transfer from the last acceleration). Each axle has
 Karnopp stick-slip friction (Coulomb + viscous when turning; held at zero up to the break-away torque).
 
-    body:   G_b(p) p'' + K(p, p') p' = X^T f        G_b: m_p + 4 m_w, I_p + 2 m_p l^2 + 4 m_w d^2
+    body:   G_b(p) p'' + K(p, p') p' = X^T f        G_b: m_p + 4 m_w, I_p + 2 m_p l^2 + 4 m_w (a^2 + b^2)
     wheel:  I_s psi_i'' = T_motor,i - T_fric,i - r f_i,   I_s = I_w + J_rotor N^2
 
-So the wheels' yaw share of the inertia is the kinetic-energy one (4 m_w d^2 + 4 I_s L^2 / r^2; 0.2125 for
-Table 1 without the rotor), not the paper's 0.15. Integration: RK4 at physics.rate_hz with the duty, bus
+with the wheels at (+-a, +-b) on the chassis rectangle (plant/robot.toml [body]; plant.robot_body derives
+these equations and the body's mass and inertia), lever L = a + b. So the wheels' yaw share of the inertia
+is the kinetic-energy one (4 m_w (a^2 + b^2) + 4 I_s L^2 / r^2), not the paper's 8 (m_w + I_w/r^2) d^2 / 2. Integration: RK4 at physics.rate_hz with the duty, bus
 voltage, normal loads and stick flags held over each substep (the stick test runs between substeps).
 """
 from __future__ import annotations
@@ -37,15 +38,15 @@ class BodyCoeffs:
     """Constants of the body and wheels for one set of true parameters."""
 
     def __init__(self, p: RobotParams, prof: RobotProfile):
+        self.ax, self.ay = prof.body.half_wheelbase_m, prof.body.half_track_m   # wheels at (+-ax, +-ay)
         self.Mt = p.m_p + 4.0 * p.m_w
         self.ml = p.m_p * p.l
-        self.Izz = 2.0 * p.m_p * p.l ** 2 + p.I_p + 4.0 * p.m_w * p.d ** 2
+        self.Izz = 2.0 * p.m_p * p.l ** 2 + p.I_p + 4.0 * p.m_w * (self.ax ** 2 + self.ay ** 2)
         self.schur = self.Izz - 2.0 * self.ml * self.ml / self.Mt
-        self.L = p.lever
+        self.L = self.ax + self.ay              # plant.robot_body: only the sum enters the kinematics
         self.r = p.r
         self.Is = p.I_w + prof.motor.reflected_inertia
         self.com = self.ml / self.Mt            # centre of mass of body + wheels at body (com, com)
-        self.a = p.d / SQRT2                    # wheel positions (+-a, +-a)
 
     def momentum(self, th: float, v: Sequence[float]) -> tuple[float, float, float]:
         """G_b(theta) p' (generalized momentum of the body, wheels' spin excluded)."""
@@ -150,8 +151,8 @@ class RobotPlant:
     # ---- one substep's pieces ----------------------------------------------------------------
     def normal_loads(self) -> tuple[float, float, float, float]:
         """N_i (N): rigid-plate share of the centre of mass at (c, c) plus load transfer of the last
-        body-frame acceleration at the centre-of-gravity height (wheels at (+-a, +-a), FL FR RL RR)."""
-        # sum N x_i = W c - M a_x h, sum N y_i = W c - M a_y h; N_i = W/4 + (mx x_i + my y_i) / (4 a^2)
+        body-frame acceleration at the centre-of-gravity height (wheels at (+-a, +-b), FL FR RL RR)."""
+        # sum N x_i = W c - M a_x h, sum N y_i = W c - M a_y h; N_i = W/4 + mx x_i / (4 a^2) + my y_i / (4 b^2)
         return robot_kernel.normal_loads(self._consts(), self.acc_body[0], self.acc_body[1])
 
     def _consts(self) -> np.ndarray:
@@ -213,5 +214,7 @@ def warm_kernel() -> float:
 
     t0 = time.perf_counter()
     prof = load_robot()
-    RobotPlant(prof, RobotParams(), (0.0, 0.0, 0.0), prof.physics.rate_hz).advance((0.0, 0.0, 0.0, 0.0), 0.01)
+    from .robot_body import body_params
+
+    RobotPlant(prof, body_params(prof), (0.0, 0.0, 0.0), prof.physics.rate_hz).advance((0.0, 0.0, 0.0, 0.0), 0.01)
     return time.perf_counter() - t0

@@ -18,6 +18,7 @@ from .dynamics import derivs, plant_coeffs, rk4_period
 from .errors import ConfigError
 from .params import HilConstants, RobotParams, param_table
 from .profiles import PROFILES, profile as profile_models
+from .robot_body import body_params, body_summary
 from .scenarios import Scenario, make as make_scenario
 from .sensors import SensorConfig, SensorSuite, wrap_pi
 from .wire import CONTROLLER_NAMES
@@ -64,6 +65,9 @@ class WorldConfig:
             raise ConfigError(f"physics_rate_hz={self.physics_rate_hz!r} must be a whole multiple of control_rate_hz={self.control_rate_hz!r}")
         if self.duration_s is not None and not self.duration_s > 0.0:
             raise ConfigError(f"duration_s={self.duration_s!r} must be > 0 or None (the trajectory's length)")
+        if self.profile == "robot" and self.robot != RobotParams():
+            raise ConfigError("the robot profile's body comes from plant/robot.toml [body]; change a copy of it "
+                              "(robot_toml) instead of passing robot=RobotParams(...)")
 
 
 def profile_params(profile: str, robot_toml: Optional[str] = None, scenario: Optional[str] = None) -> dict:
@@ -82,6 +86,12 @@ def profile_params(profile: str, robot_toml: Optional[str] = None, scenario: Opt
     else:
         out["WALL_GAIN"] = 0.0            # no known walls: the correction stays off
     return out
+
+
+def config_body(config: WorldConfig) -> dict[str, float]:
+    """The body a configuration runs (plant.robot_body.body_summary): wheel radius, total mass, wheelbase, track."""
+    prof = profile_models(config.profile, config.robot_toml)
+    return body_summary(prof, config.robot if prof is None else body_params(prof, config.robot))
 
 
 def profile_scenario(config: WorldConfig, prof=None) -> Scenario:
@@ -115,7 +125,8 @@ class World:
         self.n_sub = int(round(config.physics_rate_hz / config.control_rate_hz))
         dur = config.duration_s if config.duration_s is not None else self.trajectory.duration_s
         self.n_steps = int(math.ceil(dur * config.control_rate_hz - 1e-9))
-        self.uncertainty = UncertaintyModel(config.robot, UncertaintyConfig(
+        self.nominal = config.robot if self.profile is None else body_params(self.profile, config.robot)
+        self.uncertainty = UncertaintyModel(self.nominal, UncertaintyConfig(
             fraction=config.uncertainty, variation=config.variation, seed=config.seed,
             step_time_s=self.scenario.payload_time_frac * self.trajectory.motion_s,
             payload_kg=self.scenario.payload_kg, **({} if self.profile is None else
@@ -342,3 +353,7 @@ class World:
             "boundary_contacts": self._contacts,
             "sim_s": self.time_s,
         }
+
+    def body(self) -> dict[str, float]:
+        """The body that ran (nominal, before the uncertainty model): wheel radius, total mass, wheelbase, track."""
+        return body_summary(self.profile, self.nominal)      # = config_body(self.config)

@@ -18,6 +18,8 @@ from plant.world import WorldConfig
 JSON_KEYS = ("rms_position_error_m", "max_position_error_m", "rms_heading_error_deg", "energy_tau2",
              "final_position_error_m", "boundary_contacts", "sim_s", "wall_s", "rms_est_error_m",
              "rms_odometry_error_m", "final_odometry_error_m", "rms_est_heading_error_deg")
+# the body that ran (plant.world.config_body): wheel_radius_m, mass_total_kg, wheelbase_m, track_m, either profile
+BODY_JSON_KEY = "body"
 # printed in addition for --profile robot
 ROBOT_JSON_KEYS = ("profile", "heading_drift_deg", "saturation_s", "current_limit_s", "driver_peak_w", "slip_time_s",
                    "slip_m", "electrical_energy_j", "battery_v_final", "battery_soc_used", "encoder_edges_lost",
@@ -101,10 +103,10 @@ def run(args: argparse.Namespace) -> int:
         overrides = {} if args.cruise is None else {"cruise_speed": args.cruise}
         cparams = ControllerParams.from_toml(**_overrides(args.param))
         if args.profile == "robot":                          # a bad file or rate is an argument error, before any run
-            from plant.params import RobotParams
+            from plant.robot_body import body_params
             from plant.robot_plant import check_physics_rate
             prof = profile(args.profile, args.robot_toml)
-            check_physics_rate(prof, RobotParams(), prof.physics.rate_hz)
+            check_physics_rate(prof, body_params(prof), prof.physics.rate_hz)
         cfgs = [WorldConfig(scenario=args.scenario, controller=c, uncertainty=args.uncertainty, variation=args.variation,
                             seed=args.seed, duration_s=args.duration, physics_rate_hz=args.physics_rate,
                             sensor_noise=not args.no_noise, profile=args.profile, robot_toml=args.robot_toml,
@@ -114,12 +116,15 @@ def run(args: argparse.Namespace) -> int:
         return 2
     results = {c.controller: run_closed_loop(c, cparams) for c in cfgs}
     keys = JSON_KEYS + (ROBOT_JSON_KEYS if args.profile == "robot" else ())
+    from plant.world import config_body
+    body = config_body(cfgs[0])                              # the body that ran (the same for every controller)
     if args.json:
-        objs = {k: {key: r.metrics[key] for key in keys} for k, r in results.items()}
+        objs = {k: {**{key: r.metrics[key] for key in keys}, BODY_JSON_KEY: body} for k, r in results.items()}
         print(json.dumps(objs[ctrls[0]] if len(objs) == 1 else objs, indent=2))
     else:
         print(f"scenario {args.scenario}, uncertainty {args.uncertainty:g} ({args.variation}), seed {args.seed}, "
               f"profile {args.profile}")
+        print("body: " + ", ".join(f"{k} {v:.4g}" for k, v in body.items()))
         print(f"{'metric':28s}" + "".join(f"{k.upper():>14s}" for k in results))
         for key in keys:
             if key not in ("profile", "lambda_hat_final", "lambda_hat_peak", "lambda_true_final"):

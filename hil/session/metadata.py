@@ -40,11 +40,15 @@ def portable_path(value) -> str:
     return str(value)
 
 
+#: The body the plant ran (plant.world.config_body): the profile's wheels, mass and wheel layout.
+BODY_KEYS: tuple[str, ...] = ("wheel_radius_m", "mass_total_kg", "wheelbase_m", "track_m")
+
 #: The keys of the hil.session metadata record, in the order written: every SessionConfig setting
 #: (params and verdict as text) and what the session adds. Readers and tests use this list.
 SESSION_METADATA_KEYS: tuple[str, ...] = (
     *(f.name for f in dataclasses.fields(SessionConfig)),
-    "git_revision", "dialect_hash", "firmware_file", "firmware_sha256", "rig_version")
+    "git_revision", "dialect_hash", "firmware_file", "firmware_sha256", "rig_version",
+    *BODY_KEYS)
 
 
 def session_metadata(cfg: SessionConfig) -> dict[str, str]:
@@ -57,6 +61,9 @@ def session_metadata(cfg: SessionConfig) -> dict[str, str]:
                 git_revision=git_revision(), dialect_hash=f"0x{dialect.dialect_hash():08x}",
                 firmware_file=portable_path(fw_file or ""), firmware_sha256=file_sha256(fw_file),
                 rig_version=__version__)
+    from plant.world import config_body
+
+    meta.update({k: repr(float(v)) for k, v in config_body(cfg.world_config()).items()})
     return meta
 
 

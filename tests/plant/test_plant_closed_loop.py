@@ -63,7 +63,7 @@ def test_cli_json_and_argument_errors(capsys):
     cli_sim.add_arguments(p)
     assert cli_sim.run(p.parse_args(["--scenario", "triangle", "--controller", "h2", "--duration", "2", "--json"])) == 0
     obj = json.loads(capsys.readouterr().out)
-    assert set(obj) == set(cli_sim.JSON_KEYS) and obj["sim_s"] == pytest.approx(2.0)
+    assert set(obj) == set(cli_sim.JSON_KEYS) | {cli_sim.BODY_JSON_KEY} and obj["sim_s"] == pytest.approx(2.0)
     assert cli_sim.run(p.parse_args(["--scenario", "moon"])) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "rect, triangle, field" in err

@@ -21,10 +21,17 @@ def _run(argv, capsys):
 def test_robot_profile_prints_its_figures_and_the_paper_profile_keeps_its_keys(capsys):
     rc, out, _ = _run(["--profile", "robot", "--scenario", "field", "--controller", "ah2", "--duration", "1", "--json"], capsys)
     obj = json.loads(out)
-    assert rc == 0 and set(obj) == set(cli_sim.JSON_KEYS) | set(cli_sim.ROBOT_JSON_KEYS) and obj["profile"] == "robot"
+    assert rc == 0 and set(obj) == set(cli_sim.JSON_KEYS) | set(cli_sim.ROBOT_JSON_KEYS) | {cli_sim.BODY_JSON_KEY}
+    assert obj["profile"] == "robot"
+    # Table 6's body (plant/robot.toml [body]): 13 cm wheels, 11.8 kg, wheels at (+-0.335, +-0.224) m
+    assert obj["body"] == pytest.approx({"wheel_radius_m": 0.065, "mass_total_kg": 11.8, "wheelbase_m": 0.67,
+                                         "track_m": 0.448})
     assert obj["electrical_energy_j"] > 0.0 and 15.0 < obj["battery_v_final"] < 16.8
     rc, out, _ = _run(["--scenario", "field", "--controller", "ah2", "--duration", "1", "--json"], capsys)
-    assert rc == 0 and set(json.loads(out)) == set(cli_sim.JSON_KEYS)
+    paper = json.loads(out)
+    assert rc == 0 and set(paper) == set(cli_sim.JSON_KEYS) | {cli_sim.BODY_JSON_KEY}
+    assert paper["body"] == pytest.approx({"wheel_radius_m": 0.05, "mass_total_kg": 3.1 + 4 * 0.35,
+                                           "wheelbase_m": 0.25 * 2 ** 0.5, "track_m": 0.25 * 2 ** 0.5})
     assert _run(["--cruise", "0", "--duration", "1"], capsys)[0] == 2
     with pytest.raises(SystemExit) as exc:
         _run(["--profile", "moon"], capsys)

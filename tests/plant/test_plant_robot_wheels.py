@@ -7,13 +7,15 @@ import pytest
 from plant.params import RobotParams
 from plant.profiles import load_robot
 from plant.reference.motor import MotorModel, duty_for_torque
+from plant.robot_body import body_params
 from plant.robot_plant import GRAVITY, BodyCoeffs, RobotPlant
 from plant.world import World, WorldConfig
 
 PROF = load_robot()
+BODY = body_params(PROF)          # Table 6's body (plant/robot.toml [body])
 
 
-def _plant(prof=PROF, params=RobotParams()):
+def _plant(prof=PROF, params=BODY):
     return RobotPlant(prof, params, (0.0, 0.0, 0.0), prof.physics.rate_hz)
 
 
@@ -63,30 +65,39 @@ def test_odometry_from_wheel_angles_differs_from_motion_when_slipping():
 
 
 def test_normal_loads_carry_the_weight_and_shift_with_the_centre_of_mass():
-    p = _plant(params=RobotParams(l=0.05))
+    p = _plant(params=BODY.replace(l=0.05))
     n = p.normal_loads()
-    assert sum(n) == pytest.approx(p.k.Mt * GRAVITY)
-    assert n[1] == pytest.approx(n[2])
-    assert n[0] > n[1] > n[3]                                  # COM towards front-left
+    W = p.k.Mt * GRAVITY
+    assert sum(n) == pytest.approx(W)
+    # wheels on the rectangle (+-a, +-b): the diagonal pair FR, RL share half the weight; with a > b the centre
+    # at (c, c) leans on RL more than on FR: N_FR = W/4 + W c (1/(4a) - 1/(4b)) (Table 6 body: a = 0.335, b = 0.224)
+    a, b, c = PROF.body.half_wheelbase_m, PROF.body.half_track_m, p.k.com
+    assert n[1] + n[2] == pytest.approx(W / 2)
+    assert n[1] == pytest.approx(W / 4 + W * c * (1 / (4 * a) - 1 / (4 * b)))
+    assert n[0] > n[2] > n[1] > n[3]                           # COM towards front-left
 
 
 def test_payload_landing_conserves_momentum_and_shifts_the_centre():
     p = _plant()
     p.body = (0.0, 0.0, 0.3, 0.4, 0.1, 0.2)
     h0 = p.k.momentum(0.3, p.body[3:6])
-    heavy = RobotParams().replace(m_p=6.1, l=(3.1 * 0.02 + 3.0 * 0.1) / 6.1)
+    heavy = BODY.replace(m_p=BODY.m_p + 3.0, l=(BODY.m_p * BODY.l + 3.0 * 0.1) / (BODY.m_p + 3.0))
     p.set_params(heavy, impulsive=True)
     assert p.k.momentum(0.3, p.body[3:6]) == pytest.approx(h0, abs=1e-12)
     assert math.hypot(p.body[3], p.body[4]) < math.hypot(0.4, 0.1)
 
 
 def test_wheel_yaw_inertia_is_the_kinetic_energy_one():
-    """Without the rotor, the wheels' yaw share is 4 m_w d^2 + 4 I_w L^2 / r^2 = 0.2125 (not the paper's 0.15)."""
+    """Without the rotor, the wheels' yaw share is 4 m_w (a^2 + b^2) + 4 I_w (a + b)^2 / r^2 (Table 6's body:
+    0.2598 + 0.2812 = 0.5411), not the paper-form 8 (m_w + I_w/r^2) d^2 sin^2(pi/4) = 0.3906 the controller holds.
+    (Table 1's body on its circle gave 0.2125 against 0.15; tests/plant/test_robot_body.py checks the rectangle.)"""
     prof = PROF.replace(motor=dataclasses.replace(PROF.motor, rotor_inertia_kgm2=0.0))
-    rp = RobotParams()
+    rp = BODY
     k = BodyCoeffs(rp, prof)
     J0 = k.Izz - (2 * rp.m_p * rp.l ** 2 + rp.I_p) + 4 * k.Is * k.L ** 2 / k.r ** 2
-    assert J0 == pytest.approx(0.2125) and rp.J0 == pytest.approx(0.15)
+    a, b = 0.335, 0.224
+    assert J0 == pytest.approx(4 * 0.4 * (a * a + b * b) + 4 * 0.4 * (0.75 * 0.065) ** 2 * (a + b) ** 2 / 0.065 ** 2)
+    assert J0 == pytest.approx(0.5411, abs=1e-4) and rp.J0 == pytest.approx(0.3906, abs=1e-4)
 
 
 def test_robot_world_at_rest_stays_put_and_the_paper_world_has_no_motors():
@@ -114,11 +125,11 @@ def test_world_takes_pwm_duties_directly_quantised_to_eight_bits():
 
 
 def test_a_physics_rate_too_low_for_the_contact_is_refused():
-    """Without the rotor's inertia the wheel-contact mode is ~1600 1/s: 500 Hz would integrate it into
-    spurious slip, so the plant refuses and names the rate to use."""
+    """Without the rotor's inertia the wheel-contact mode of Table 6's body is ~4000 1/s (Table 1's was ~1600):
+    500 Hz would integrate it into spurious slip, so the plant refuses and names the rate to use."""
     light = PROF.replace(motor=dataclasses.replace(PROF.motor, rotor_inertia_kgm2=0.0))
     with pytest.raises(Exception, match=r"rate_hz >= \d+"):
-        RobotPlant(light, RobotParams(), (0.0, 0.0, 0.0), 500.0)
-    RobotPlant(light, RobotParams(), (0.0, 0.0, 0.0), 2500.0)
+        RobotPlant(light, BODY, (0.0, 0.0, 0.0), 500.0)
+    RobotPlant(light, BODY, (0.0, 0.0, 0.0), 3000.0)
     with pytest.raises(Exception, match="too low"):
-        RobotPlant(PROF, RobotParams(), (0.0, 0.0, 0.0), 250.0)
+        RobotPlant(PROF, BODY, (0.0, 0.0, 0.0), 250.0)
