@@ -161,7 +161,8 @@ class ImuParams:
 
 @dataclass(frozen=True)
 class RangerParams:
-    """HC-SR04 class ranger: cone, incidence cut-off, multipath, sound speed, timing, resolution."""
+    """HC-SR04 class ranger: cone, incidence cut-off, multipath, sound speed, timing, resolution, the firing
+    schedule (groups fired together, each listened to for listen_s)."""
 
     cone_deg: float
     max_incidence_deg: float
@@ -173,6 +174,9 @@ class RangerParams:
     resolution_mm: float
     noise_mm: float
     fire_mode: str
+    groups: tuple
+    listen_s: float
+    trig_s: float
 
     @property
     def sound_speed(self) -> float:
@@ -273,8 +277,12 @@ def load_robot(path: Optional[Path] = None) -> RobotProfile:
     for name in ("motor_kg", "motor_inset_m", "battery_motor_kg", "battery_logic_kg", "electronics_kg"):
         if not getattr(b, name) >= 0.0:
             raise ConfigError(f"{p} [body] {name}={getattr(b, name)!r} must be >= 0")
-    if prof.ranger.fire_mode not in ("sequential", "together"):
-        raise ConfigError(f"{p} [ranger] fire_mode={prof.ranger.fire_mode!r}; use sequential or together")
+    if prof.ranger.fire_mode not in ("groups", "sequential", "together"):
+        raise ConfigError(f"{p} [ranger] fire_mode={prof.ranger.fire_mode!r}; use groups, sequential or together")
+    ids = sorted(j for g in prof.ranger.groups for j in g)
+    if ids != list(range(6)) or not prof.ranger.listen_s > prof.ranger.timeout_s:
+        raise ConfigError(f"{p} [ranger] groups must name each of the six rangers once and listen_s must exceed "
+                          f"timeout_s (the part's no-echo pulse); got {prof.ranger.groups!r}, {prof.ranger.listen_s!r}")
     return prof
 
 

@@ -175,7 +175,8 @@ def multipath_echo(px: float, py: float, bearing: float, arena) -> float:
 
 
 class HcSr04Array:
-    """Six rangers fired in sequence (or together), each reading delivered after its echo time."""
+    """Six rangers fired as the board fires them (two groups of three, each published at the end of its
+    listen_s window), or in sequence, or all together; a reading is delivered after its echo time."""
 
     def __init__(self, p: RangerParams, c: HilConstants, seed: int, noise: bool = True):
         self.p, self.c, self.noise = p, c, noise
@@ -242,7 +243,16 @@ class HcSr04Array:
         p = self.p
         while self.next_fire <= t + 1e-12:
             t0 = self.next_fire
-            if p.fire_mode == "together":
+            if p.fire_mode == "groups":          # the board's schedule: published at the window's end
+                group = p.groups[self.idx]
+                done = t0 + p.trig_s + p.listen_s
+                for j in group:
+                    mm, _te = self._reading(self.true_distance(j, pose, arena))
+                    self.pending.append((done, j, mm))
+                self.pings += len(group)
+                self.idx = (self.idx + 1) % len(p.groups)
+                self.next_fire = done + p.gap_s
+            elif p.fire_mode == "together":
                 ds = self.crosstalk_distances(pose, arena)
                 longest = 0.0
                 for j, d in enumerate(ds):

@@ -77,9 +77,9 @@ def profile_params(profile: str, robot_toml: Optional[str] = None, scenario: Opt
     if profile != "robot":
         return {}
     prof = profile_models(profile, robot_toml)
-    # the rangers' distances corrected to the air's speed of sound (the AHRS reports its temperature)
-    out = {"ENC_CPR": prof.cpr, "RANGE_SCALE": prof.ranger.sound_speed / prof.ranger.assumed_speed,
-           **param_table().profile_values(profile)}
+    # the firmware's speed of sound is its own RANGE_SCALE ([profiles.robot], an assumed temperature), never
+    # the plant's air: the mismatch is a stated error (plant/robot.toml [ranger] temperature_c)
+    out = {"ENC_CPR": prof.cpr, **param_table().profile_values(profile)}
     arena = make_scenario(scenario).arena if scenario is not None else None
     if arena is not None:
         out.update(ARENA_XMIN=arena[0], ARENA_YMIN=arena[1], ARENA_XMAX=arena[2], ARENA_YMAX=arena[3])

@@ -11,6 +11,7 @@ import pytest
 from helpers.firmware import F3, U6, core_state, core_step
 
 from plant.params import ControllerParams
+from plant.profiles import load_robot
 from plant.reference import Pipeline
 from plant.sensors import encode_heading, wrap_pi
 from plant.sim import controller_params_for
@@ -79,7 +80,10 @@ def test_wall_correction_bounds_the_position_estimate_in_the_field(core, restore
     """An estimate started 0.15 m off (a drift already accumulated) is pulled onto the truth by the rangers
     against the arena's walls; without the correction the offset stays."""
     n = 1500                                        # 15 s
-    ref, fw, truth, _ = _field_run(core, n, pose_offset=(0.15, -0.15))
+    # a firmware told the room's speed of sound (RANGE_SCALE calibrated to the plant's 28 deg C air) ...
+    r = load_robot().ranger
+    calibrated = r.sound_speed / r.assumed_speed
+    ref, fw, truth, _ = _field_run(core, n, pose_offset=(0.15, -0.15), RANGE_SCALE=calibrated)
     err = np.hypot(ref[:, 0] - truth[:, 0], ref[:, 1] - truth[:, 1])
     err_fw = np.hypot(fw[:, 0] - truth[:, 0], fw[:, 1] - truth[:, 1])
     ref0, _, truth0, _ = _field_run(core, n, pose_offset=(0.15, -0.15), WALL_GAIN=0.0)
@@ -88,6 +92,13 @@ def test_wall_correction_bounds_the_position_estimate_in_the_field(core, restore
     assert err[0] > 0.2 and err0[-1] > 0.15
     assert err[-1] < 0.03 and err_fw[-1] < 0.03
     assert np.max(err[n // 2:]) < 0.05
+    # ... and the profile's own firmware (an assumed 20 deg C, no oracle): its walls read 1.39 % short, which
+    # at the field's up to 2.5 m from a wall may bias the correction by up to 35 mm more (the stated error)
+    ref1, _, truth1, _ = _field_run(core, n, pose_offset=(0.15, -0.15))
+    err1 = np.hypot(ref1[:, 0] - truth1[:, 0], ref1[:, 1] - truth1[:, 1])
+    stated = (1.0 - (331.3 + 0.606 * 20.0) / r.sound_speed) * 2.5
+    print(f"uncalibrated: {err1[-1]:.4f} m after 15 s, {np.max(err1[n // 2:]):.4f} m worst in the second half")
+    assert err1[-1] < 0.03 + stated and np.max(err1[n // 2:]) < 0.05 + stated
 
 
 def _heading_frames(n: int, dt: float, params, bias_of_t, gyro_bias: float, latency_steps: int, seed: int):

@@ -43,12 +43,13 @@ def test_echo_widths_to_the_cycle_and_triggers(rig_exe):
     rig = PinRig(rig_exe)
     for i, w in enumerate(first):
         rig.ranger(i, DELAY, w)
-    rig.run(1_250_000)                                # one full set (both groups)
+    rig.run(2_050_000)   # one full set (boot, 2 ms, then 2 x (60 ms listen + 2 ms gap)): first trigger at
+    #                      81,678, the set published at ~2,034,000, set 2's first trigger at 2,066,018
     rig.peek("robot_range_sets", 2)
     rig.peek("robot_echo_cycles", 24)
     for i, w in enumerate(second):                   # PB5's rangers answer 3,000 cycles after the others
         rig.ranger(i, DELAY + (3_000 if i >= 4 else 0), w)
-    rig.run(3_600_000)
+    rig.run(4_300_000)                               # set 2 complete (~4,018,000)
     rig.peek("robot_range_sets", 2)
     rig.peek("robot_echo_cycles", 24)
     res = rig.go()
@@ -72,6 +73,9 @@ def test_echo_widths_to_the_cycle_and_triggers(rig_exe):
     order = [fired[k] for k in sorted(fired)]
     assert all(g in GROUPS for g in order)
     assert all(a != b for a, b in zip(order, order[1:]))
+    # the HC-SR04's 60 ms measurement cycle: a group is listened to for 60 ms before the next one fires
+    starts = sorted(fired)
+    assert all(b - a >= 60 * 16_000 for a, b in zip(starts, starts[1:]))
 
 
 def test_ranges_in_mm_no_echo_and_dead_ranger(rig_exe):
@@ -81,7 +85,7 @@ def test_ranges_in_mm_no_echo_and_dead_ranger(rig_exe):
     rig = PinRig(rig_exe)
     for i, w in enumerate(widths):
         rig.ranger(i, DELAY, w)
-    rig.command(CMD_READ, 1, 1_900_000)
+    rig.command(CMD_READ, 1, 2_100_000)   # a whole set: 2 x (60 ms + 2 ms) + 2 ms
     rig.peek("t_result", 1)
     rig.peek("t_range", 12)
     rig.peek("robot_faults_seen", 1)
@@ -98,7 +102,7 @@ def test_a_healthy_set_is_no_fault(rig_exe):
     rig = PinRig(rig_exe)
     for i in range(6):
         rig.ranger(i, DELAY, 20_000 + 1000 * i)
-    rig.command(CMD_READ, 1, 1_400_000)
+    rig.command(CMD_READ, 1, 2_100_000)
     rig.peek("t_result", 1)
     res = rig.go()
     assert res.peeks[0][0] & BOARD_RANGES_NEW and not res.peeks[0][0] & BOARD_DRIVER_FAULT

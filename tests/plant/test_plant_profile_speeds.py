@@ -31,7 +31,8 @@ def test_profile_params_carry_the_fusion_and_the_scenarios_walls():
     table = param_table().profile_values("robot")
     assert {k: field[k] for k in table} == table and table["WALL_GAIN"] > 0 and table["HEAD_TAU"] > 0
     assert (field["ARENA_XMIN"], field["ARENA_YMIN"], field["ARENA_XMAX"], field["ARENA_YMAX"]) == make("field").arena
-    assert field["RANGE_SCALE"] == pytest.approx((331.3 + 0.606 * 28.0) / 344.827586, rel=1e-6)
+    # the firmware's own speed of sound (an assumed 20 deg C), not the plant's 28 deg C air (issue 28: no oracle)
+    assert field["RANGE_SCALE"] == pytest.approx((331.3 + 0.606 * 20.0) / 344.827586, rel=1e-6)
     rect = profile_params("robot", scenario="rect")
     assert rect["WALL_GAIN"] == 0.0 and "ARENA_XMAX" not in rect         # no walls, no correction
     assert rect["HEAD_TAU"] == table["HEAD_TAU"]
@@ -46,3 +47,17 @@ def test_a_robot_file_with_a_bad_speed_limit_is_refused(tmp_path):
     missing.write_text(ROBOT_TOML.read_text().split("[trajectory]")[0])
     with pytest.raises(ConfigError, match=r"lacks the \[trajectory\] table"):
         load_robot(missing)
+
+
+def test_the_firmware_speed_of_sound_does_not_follow_the_plant_air(tmp_path):
+    """A warmer room (a copy of robot.toml at 35 deg C) leaves RANGE_SCALE as it is; the stated error is the
+    ratio of the two speeds of sound: at 28 deg C the firmware reads a wall 1.39 % short."""
+    warm = tmp_path / "robot.toml"
+    warm.write_text(ROBOT_TOML.read_text().replace("temperature_c = 28.0", "temperature_c = 35.0"))
+    assert load_robot(warm).ranger.temperature_c == 35.0
+    assert profile_params("robot", str(warm), "field")["RANGE_SCALE"] == profile_params("robot", None, "field")["RANGE_SCALE"]
+    r = load_robot().ranger
+    scale = profile_params("robot", None, "field")["RANGE_SCALE"]
+    err = scale * r.assumed_speed / r.sound_speed - 1.0          # firmware distance / true distance - 1
+    assert err == pytest.approx((331.3 + 0.606 * 20.0) / (331.3 + 0.606 * 28.0) - 1.0, rel=1e-5)
+    assert err == pytest.approx(-0.0139, abs=2e-4)

@@ -76,7 +76,7 @@ def test_ranger_sees_a_smooth_wall_only_inside_the_max_incidence():
 
 
 def test_ranger_latency_sound_speed_and_timeout():
-    r = HcSr04Array(dataclasses.replace(PROF.ranger, noise_mm=0.0, multipath_prob=0.0), C, seed=0)
+    r = HcSr04Array(dataclasses.replace(PROF.ranger, noise_mm=0.0, multipath_prob=0.0, fire_mode="sequential"), C, seed=0)
     pose = (2.5, 3.0 - 0.40, 0.0)               # front ranger (x = +0.40) 2 m from nothing... face wall x=5
     pose = (5.0 - 0.40 - 3.0, 2.5, 0.0)         # front ranger 3 m from the wall x = 5
     r.tick(0.0, pose, ARENA)
@@ -88,7 +88,7 @@ def test_ranger_latency_sound_speed_and_timeout():
     expect = 3000.0 * PROF.ranger.assumed_speed / PROF.ranger.sound_speed     # the part assumes 344.8 m/s
     assert r.ranges()[0] == pytest.approx(expect, abs=PROF.ranger.resolution_mm)
     assert abs(r.ranges()[0] - 3000) > 15                   # a 28 deg C room reads ~1 % short
-    far = HcSr04Array(dataclasses.replace(PROF.ranger, multipath_prob=0.0), C, seed=0)
+    far = HcSr04Array(dataclasses.replace(PROF.ranger, multipath_prob=0.0, fire_mode="sequential"), C, seed=0)
     big = (0.0, 0.0, 20.0, 20.0)
     far.tick(0.0, (10.0, 10.0, 0.0), big)
     far.tick(0.05, (10.0, 10.0, 0.0), big)
@@ -100,7 +100,7 @@ def test_rangers_fired_together_hear_each_other():
     near one's echo first and reads short; fired in sequence it reads its own distance."""
     pose = (2.5, 4.3, math.radians(15.0))
     p = dataclasses.replace(PROF.ranger, noise_mm=0.0, multipath_prob=0.0)
-    seq = HcSr04Array(p, C, seed=0)
+    seq = HcSr04Array(dataclasses.replace(p, fire_mode="sequential"), C, seed=0)
     tog = HcSr04Array(dataclasses.replace(p, fire_mode="together"), C, seed=0)
     own = [seq.true_distance(j, pose, ARENA) for j in range(6)]
     both = tog.crosstalk_distances(pose, ARENA)
@@ -115,3 +115,35 @@ def test_encoder_cpr_and_lost_edges():
     assert e.read([2 * math.pi, 0.0, 0.0, 0.0])[0] == 300   # max 30 kHz x 10 ms: 3660 of 3960 edges lost
     assert e.lost == 3660
     assert e.read([2 * math.pi + 0.01, 0.0, 0.0, 0.0])[0] == 300 + math.floor(0.01 * PROF.cpr / (2 * math.pi))
+
+
+def test_serial_mode_fires_the_rangers_on_the_board_schedule():
+    """fire_mode groups (the default): rangers 0, 2, 4 fired together at 0, published when the board's 60 ms
+    window closes; 1, 3, 5 fired 2 ms later; each ranger every 2 x 62 ms, never inside the datasheet's cycle."""
+    import re
+    import tomllib
+    from pathlib import Path
+
+    p = dataclasses.replace(PROF.ranger, noise_mm=0.0, multipath_prob=0.0)
+    assert p.fire_mode == "groups"
+    root = Path(__file__).resolve().parents[2]
+    pins = tomllib.loads((root / "firmware/boards/robot/pinmap.toml").read_text())["ranger"]
+    src = (root / "firmware/boards/robot/ranger.cpp").read_text()
+    listen_ms = int(re.search(r"#define LISTEN_CYCLES \((\d+)UL \* 16000UL\)", src).group(1))
+    gap_ms = int(re.search(r"#define GAP_CYCLES \((\d+)UL \* 16000UL\)", src).group(1))
+    assert [list(g) for g in p.groups] == pins["groups"] and p.listen_s * 1000 == pins["listen_ms"] == listen_ms
+    assert p.gap_s * 1000 == gap_ms and listen_ms >= 60          # the HC-SR04's measurement cycle
+    r = HcSr04Array(p, C, seed=0)
+    pose = (2.5, 2.5, 0.0)                      # every ranger sees a wall within 2.3 m
+    window = p.trig_s + p.listen_s
+    r.tick(0.0, pose, ARENA)
+    r.tick(window - 1e-6, pose, ARENA)
+    assert r.ranges() == [C.RANGE_NO_ECHO] * 6   # the echoes are in, but the board publishes at the window's end
+    r.tick(window + 1e-6, pose, ARENA)
+    got = r.ranges()
+    assert all(got[j] != C.RANGE_NO_ECHO for j in (0, 2, 4)) and all(got[j] == C.RANGE_NO_ECHO for j in (1, 3, 5))
+    assert r.next_fire == pytest.approx(window + p.gap_s) and r.pings == 3
+    r.tick(2 * (window + p.gap_s) - 1e-6, pose, ARENA)
+    assert all(v != C.RANGE_NO_ECHO for v in r.ranges()) and r.pings == 6
+    # the true 2.1 m to the front wall read with the part's 58 us/cm rule in 28 deg C air
+    assert got[0] == pytest.approx(2100.0 * p.assumed_speed / p.sound_speed, abs=p.resolution_mm)

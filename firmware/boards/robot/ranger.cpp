@@ -2,8 +2,9 @@
  * listens on echo line i / 2, which it shares with one ranger of the other group: line 0 = ICP4,
  * line 1 = ICP5 (input capture, exact to the cycle), line 2 = PB5 (pin change, stamped from
  * Timer1 in PCINT0). A group fires once its echo lines are low, holds TRIG high for TRIG_CYCLES,
- * then listens until LISTEN_CYCLES after the trigger: a 4 m echo (23.3 ms) fits, and an echo still
- * high then (the part's ~38 ms "nothing came back" pulse) reads 65535. The schedule runs on
+ * then listens until LISTEN_CYCLES after the trigger (60 ms, the datasheet's cycle: a ranger is not
+ * fired again before its last echo has died away): a 4 m echo (23.3 ms) fits, and so does the part's
+ * ~38 ms "nothing came back" pulse, read as 65535. The schedule runs on
  * Timer1's compare B interrupt (Timer1 is the free-running cycle counter; OCR1B only moves). */
 #include <avr/interrupt.h>
 #include <avr/io.h>
@@ -14,7 +15,7 @@
 #include "robot.h"
 
 #define TRIG_CYCLES 192UL               /* 12 us (the part needs >= 10 us) */
-#define LISTEN_CYCLES (30UL * 16000UL)  /* 30 ms after the trigger */
+#define LISTEN_CYCLES (60UL * 16000UL)  /* 60 ms after the trigger: the HC-SR04's measurement cycle */
 #define GAP_CYCLES (2UL * 16000UL)      /* 2 ms between a group's end and the next trigger */
 #define RETRY_CYCLES 16000UL            /* an echo line still high: look again in 1 ms */
 #define MIN_AHEAD 64UL                  /* compare B is never set closer than this */

@@ -42,7 +42,8 @@ def test_board_reports_what_its_drivers_read(pins_recording):
     ahead = sum(1 for t, b in board.items() if list(b["enc"]) != list(frames[t]["enc"]))
     assert ahead > STEPS // 2
     ranges = [b for b in board.values() if b["flags"] & 1]
-    assert len(ranges) >= 20 and all(len(b["range_mm"]) == 6 and any(b["range_mm"]) for b in ranges)
+    # a new set every 124 ms (two groups of the HC-SR04's 60 ms cycle + 2 ms): 16 in 2 s, plus the first at 0
+    assert len(ranges) >= 16 and all(len(b["range_mm"]) == 6 and any(b["range_mm"]) for b in ranges)
     assert all(not any(b["range_mm"]) for b in board.values() if not b["flags"] & 1)
 
 

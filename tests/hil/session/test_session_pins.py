@@ -131,8 +131,12 @@ def test_parts_are_declared_with_their_state_before_boot(pins_recording):
     act = [m for _, _, _, m in rec.iter_messages(["/mavlink/rx/HIL_ACTUATOR"])]
     assert len(act) == 200 and not any(a["status"] & SENSOR_FAULT for a in act)
     sets = [m for _, _, _, m in rec.iter_messages(["/mavlink/rx/HIL_BOARD_SENSORS"]) if m["flags"] & 1]
-    assert sets[0]["time_us"] == 0 and sets[1]["time_us"] <= 100_000
-    assert list(sets[0]["range_mm"]) == list(sets[1]["range_mm"]) and 65535 not in sets[0]["range_mm"]
+    # a set is both groups, each listened to for the HC-SR04's 60 ms cycle plus the 2 ms gap: 124 ms
+    assert sets[0]["time_us"] == 0 and sets[1]["time_us"] <= 130_000
+    assert 65535 not in sets[0]["range_mm"]
+    # the robot is still at rest (stiction) when set 2 is read; its second group now fires 62 ms in, after the
+    # first control periods have drawn new ranger noise (3 mm sigma, 3 mm steps): the same ranges within 4 sigma
+    assert all(abs(a - b) <= 12 for a, b in zip(sets[0]["range_mm"], sets[1]["range_mm"]))
 
 
 def test_pins_session_refuses_a_firmware_that_reads_no_pins(avr_elf, tmp_path):
