@@ -115,6 +115,20 @@ class BatteryParams:
 
 
 @dataclass(frozen=True)
+class LogicBatteryParams:
+    """The logic's pack (Table 6 battery (1)): like BatteryParams, with the board's steady load current."""
+
+    cells: int
+    capacity_ah: float
+    cutoff_v: float
+    internal_resistance_ohm: float
+    soc_start: float
+    load_a: float
+    ocv_soc: tuple
+    ocv_cell_v: tuple
+
+
+@dataclass(frozen=True)
 class WheelFrictionParams:
     """Karnopp stick-slip friction at each wheel axle (N m at the wheel)."""
 
@@ -220,6 +234,7 @@ class RobotProfile:
     motor: MotorParams
     driver: DriverParams
     battery: BatteryParams
+    logic_battery: LogicBatteryParams
     wheel_friction: WheelFrictionParams
     traction: TractionParams
     physics: PhysicsParams
@@ -239,6 +254,7 @@ class RobotProfile:
 
 
 _SECTIONS = {"motor": MotorParams, "driver": DriverParams, "battery": BatteryParams,
+             "logic_battery": LogicBatteryParams,
              "wheel_friction": WheelFrictionParams, "traction": TractionParams, "physics": PhysicsParams,
              "imu": ImuParams, "ranger": RangerParams, "encoder": EncoderParams,
              "trajectory": TrajectoryLimits, "body": BodyParams}

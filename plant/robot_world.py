@@ -13,7 +13,7 @@ import math
 from typing import Optional, Sequence
 
 from .errors import ConfigError
-from .motor import quantize_duty
+from .motor import battery_ocv, quantize_duty
 from .reference.motor import MotorModel, duty_for_torque
 from .robot_plant import RobotPlant
 from .robot_sensors import AhrsImu, HcSr04Array, RobotEncoders
@@ -37,6 +37,10 @@ class RobotSide:
         self.duty = (0.0, 0.0, 0.0, 0.0)
         self.saturation_s = 0.0
         self.step_payload = cfg.variation == "step"
+        self.logic_soc = prof.logic_battery.soc_start
+        self.logic_v = self._logic_voltage()
+        self.brownout_s: Optional[float] = None   # when the logic pack fell below its cutoff (the board died)
+        self.events: list = []                    # board events not yet taken (World.board_event)
         self._step_params: dict = {}          # step variation: before (False) / after (True) the step time
 
     def duties_for(self, torque4: Sequence[float]) -> tuple[float, float, float, float]:
@@ -62,6 +66,9 @@ class RobotSide:
         w, plant = self.world, self.plant
         dt = w.dt
         steps = self.steps
+        self._drain_logic(dt)
+        if self.brownout_s is not None:          # no logic supply: the bridges are off, the motors coast
+            d0 = d1 = d2 = d3 = 0.0
         duty = (quantize_duty(d0, steps), quantize_duty(d1, steps), quantize_duty(d2, steps), quantize_duty(d3, steps))
         self.duty = duty
         if abs(duty[0]) >= 1.0 or abs(duty[1]) >= 1.0 or abs(duty[2]) >= 1.0 or abs(duty[3]) >= 1.0:
@@ -79,6 +86,24 @@ class RobotSide:
         w._torque = T
         w._account(s, T[0], T[1], T[2], T[3])
         self.rangers.tick(w.time_s, s[:3], w.scenario.arena)
+
+    def _logic_voltage(self) -> float:
+        """The logic pack's terminal voltage (V) at its steady load."""
+        lb = self.prof.logic_battery
+        return battery_ocv(self.logic_soc, lb) - lb.internal_resistance_ohm * lb.load_a
+
+    def _drain_logic(self, dt: float) -> None:
+        """One period of the board's load on the logic pack; a brown-out (below the cutoff) once, as a board event."""
+        lb = self.prof.logic_battery
+        if self.brownout_s is not None:
+            return
+        self.logic_soc -= lb.load_a * dt / (3600.0 * lb.capacity_ah)
+        self.logic_v = self._logic_voltage()
+        if self.logic_v < lb.cutoff_v:
+            t = self.world.time_s
+            self.brownout_s = t
+            self.events.append(f"brown-out: the logic battery is at {self.logic_v:.3f} V, below its "
+                               f"{lb.cutoff_v:g} V cutoff, at t={t:.2f} s: the board lost power")
 
     def _true_params(self, t: float):
         """The uncertainty model's true parameters at t; for `step` (one set before the step time, another
@@ -117,5 +142,6 @@ class RobotSide:
                 "driver_peak_w": p.driver_peak_w,
                 "slip_time_s": p.slip_time_s, "slip_m": p.slip_dist_m, "electrical_energy_j": p.energy_j,
                 "battery_v_final": p.v_bus, "battery_soc_used": self.prof.battery.soc_start - p.soc,
+                "logic_battery_v_final": self.logic_v, "brownout_s": self.brownout_s,
                 "encoder_edges_lost": self.encoders.lost, "ranger_timeouts": self.rangers.timeouts,
                 "heading_drift_deg": math.degrees(self.imu.drift)}

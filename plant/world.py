@@ -278,6 +278,12 @@ class World:
             raise ConfigError(f"actuate() needs 4 duty counts in [-{full:g}, {full:g}], got {list(duty4)!r}")
         self._robot.advance_duty((n0 / full, n1 / full, n2 / full, n3 / full), [float(t) for t in torque4])
 
+    def board_event(self) -> Optional[str]:
+        """The oldest board event not yet taken (the robot profile's logic brown-out), else None."""
+        if self._robot is None or not self._robot.events:
+            return None
+        return self._robot.events.pop(0)
+
     def _account(self, s: tuple, T0: float, T1: float, T2: float, T3: float) -> None:
         """Take the period's end state s; advance time; accumulate energy, errors and contacts."""
         dt = self.dt

@@ -22,7 +22,8 @@ JSON_KEYS = ("rms_position_error_m", "max_position_error_m", "rms_heading_error_
 BODY_JSON_KEY = "body"
 # printed in addition for --profile robot
 ROBOT_JSON_KEYS = ("profile", "heading_drift_deg", "saturation_s", "current_limit_s", "driver_peak_w", "slip_time_s",
-                   "slip_m", "electrical_energy_j", "battery_v_final", "battery_soc_used", "encoder_edges_lost",
+                   "slip_m", "electrical_energy_j", "battery_v_final", "battery_soc_used", "logic_battery_v_final",
+                   "brownout_s", "encoder_edges_lost",
                    "ranger_timeouts", "lambda_hat_final", "lambda_hat_peak", "lambda_true_final")
 
 
@@ -128,7 +129,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{'metric':28s}" + "".join(f"{k.upper():>14s}" for k in results))
         for key in keys:
             if key not in ("profile", "lambda_hat_final", "lambda_hat_peak", "lambda_true_final"):
-                print(f"{key:28s}" + "".join(f"{r.metrics[key]:14.6g}" for r in results.values()))
+                print(f"{key:28s}" + "".join(f"{r.metrics[key]:14.6g}" if r.metrics[key] is not None else f"{'-':>14s}"
+                                             for r in results.values()))
     if args.plot:
         from plant.plots import plot_comparison
         paths = plot_comparison({k.upper(): r for k, r in results.items()}, Path(args.plot))

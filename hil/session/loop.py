@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 
-from ..errors import LinkTimeout
+from ..errors import LinkTimeout, SessionFailed
 from ..timeout import Timeout
 from .config import STATUS_LINK_LOSS
 from .metadata import jsonable
@@ -104,6 +104,11 @@ class ControlLoop:
             if scheduled and reply_ns is not None and reply_ns > t_k + dt_ns:
                 slip_ns += reply_ns - (t_k + dt_ns)      # the schedule waits for late replies
             world.actuate(torque, duty)      # the paper profile applies the torques, the robot the duties
+            event = world.board_event()      # the plant's board events: the robot's logic battery browning out
+            if event is not None:
+                log(4, f"board event: {event}")
+                raise SessionFailed(f"board event: {event}",
+                                    "charge the logic battery (plant/robot.toml [logic_battery] soc_start)")
             if self.recorder is not None or self.scene is not None:
                 truth = world.truth()
                 desired = world.desired(truth["t"])[0] if self.scene is not None else None
