@@ -20,6 +20,38 @@ RPM = 2.0 * math.pi / 60.0
 
 
 @dataclass(frozen=True)
+class BodyParams:
+    """Table 6's body by its parts: chassis plate, wheels, motors, batteries, electronics; where the wheels sit.
+
+    plant/robot_body.py derives the platform's mass, centre of mass and inertia (the true RobotParams)."""
+
+    chassis_kg: float
+    chassis_length_m: float
+    chassis_width_m: float
+    wheel_kg: float
+    wheel_diameter_m: float
+    wheel_gyration: float
+    half_wheelbase_m: float
+    half_track_m: float
+    motor_kg: float
+    motor_inset_m: float
+    battery_motor_kg: float
+    battery_logic_kg: float
+    electronics_kg: float
+    battery_offset_m: float
+
+    @property
+    def wheel_radius(self) -> float:
+        """r (m): half the wheel diameter."""
+        return 0.5 * self.wheel_diameter_m
+
+    @property
+    def lever(self) -> float:
+        """L = half wheelbase + half track (m): the mecanum kinematics' yaw term for wheels on a rectangle."""
+        return self.half_wheelbase_m + self.half_track_m
+
+
+@dataclass(frozen=True)
 class MotorParams:
     """DC gearmotor, everything referred to the output (wheel) shaft. R, Ke, Kt are derived."""
 
@@ -83,6 +115,20 @@ class BatteryParams:
 
 
 @dataclass(frozen=True)
+class LogicBatteryParams:
+    """The logic's pack (Table 6 battery (1)): like BatteryParams, with the board's steady load current."""
+
+    cells: int
+    capacity_ah: float
+    cutoff_v: float
+    internal_resistance_ohm: float
+    soc_start: float
+    load_a: float
+    ocv_soc: tuple
+    ocv_cell_v: tuple
+
+
+@dataclass(frozen=True)
 class WheelFrictionParams:
     """Karnopp stick-slip friction at each wheel axle (N m at the wheel)."""
 
@@ -129,7 +175,8 @@ class ImuParams:
 
 @dataclass(frozen=True)
 class RangerParams:
-    """HC-SR04 class ranger: cone, incidence cut-off, multipath, sound speed, timing, resolution."""
+    """HC-SR04 class ranger: cone, incidence cut-off, multipath, sound speed, timing, resolution, the firing
+    schedule (groups fired together, each listened to for listen_s)."""
 
     cone_deg: float
     max_incidence_deg: float
@@ -141,6 +188,9 @@ class RangerParams:
     resolution_mm: float
     noise_mm: float
     fire_mode: str
+    groups: tuple
+    listen_s: float
+    trig_s: float
 
     @property
     def sound_speed(self) -> float:
@@ -180,9 +230,11 @@ class TrajectoryLimits:
 class RobotProfile:
     """Every model of the robot profile."""
 
+    body: BodyParams
     motor: MotorParams
     driver: DriverParams
     battery: BatteryParams
+    logic_battery: LogicBatteryParams
     wheel_friction: WheelFrictionParams
     traction: TractionParams
     physics: PhysicsParams
@@ -202,9 +254,10 @@ class RobotProfile:
 
 
 _SECTIONS = {"motor": MotorParams, "driver": DriverParams, "battery": BatteryParams,
+             "logic_battery": LogicBatteryParams,
              "wheel_friction": WheelFrictionParams, "traction": TractionParams, "physics": PhysicsParams,
              "imu": ImuParams, "ranger": RangerParams, "encoder": EncoderParams,
-             "trajectory": TrajectoryLimits}
+             "trajectory": TrajectoryLimits, "body": BodyParams}
 
 
 def load_robot(path: Optional[Path] = None) -> RobotProfile:
@@ -232,8 +285,20 @@ def load_robot(path: Optional[Path] = None) -> RobotProfile:
     for name, v in prof.trajectory.caps().items():
         if not (isinstance(v, (int, float)) and v > 0.0):
             raise ConfigError(f"{p} [trajectory] {name}={v!r} must be > 0")
-    if prof.ranger.fire_mode not in ("sequential", "together"):
-        raise ConfigError(f"{p} [ranger] fire_mode={prof.ranger.fire_mode!r}; use sequential or together")
+    b = prof.body
+    for name in ("chassis_kg", "chassis_length_m", "chassis_width_m", "wheel_kg", "wheel_diameter_m",
+                 "wheel_gyration", "half_wheelbase_m", "half_track_m"):
+        if not getattr(b, name) > 0.0:
+            raise ConfigError(f"{p} [body] {name}={getattr(b, name)!r} must be > 0")
+    for name in ("motor_kg", "motor_inset_m", "battery_motor_kg", "battery_logic_kg", "electronics_kg"):
+        if not getattr(b, name) >= 0.0:
+            raise ConfigError(f"{p} [body] {name}={getattr(b, name)!r} must be >= 0")
+    if prof.ranger.fire_mode not in ("groups", "sequential", "together"):
+        raise ConfigError(f"{p} [ranger] fire_mode={prof.ranger.fire_mode!r}; use groups, sequential or together")
+    ids = sorted(j for g in prof.ranger.groups for j in g)
+    if ids != list(range(6)) or not prof.ranger.listen_s > prof.ranger.timeout_s:
+        raise ConfigError(f"{p} [ranger] groups must name each of the six rangers once and listen_s must exceed "
+                          f"timeout_s (the part's no-echo pulse); got {prof.ranger.groups!r}, {prof.ranger.listen_s!r}")
     return prof
 
 

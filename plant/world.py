@@ -18,6 +18,7 @@ from .dynamics import derivs, plant_coeffs, rk4_period
 from .errors import ConfigError
 from .params import HilConstants, RobotParams, param_table
 from .profiles import PROFILES, profile as profile_models
+from .robot_body import body_params, body_summary
 from .scenarios import Scenario, make as make_scenario
 from .sensors import SensorConfig, SensorSuite, wrap_pi
 from .wire import CONTROLLER_NAMES
@@ -65,6 +66,9 @@ class WorldConfig:
             raise ConfigError(f"physics_rate_hz={self.physics_rate_hz!r} must be a whole multiple of control_rate_hz={self.control_rate_hz!r}")
         if self.duration_s is not None and not self.duration_s > 0.0:
             raise ConfigError(f"duration_s={self.duration_s!r} must be > 0 or None (the trajectory's length)")
+        if self.profile == "robot" and self.robot != RobotParams():
+            raise ConfigError("the robot profile's body comes from plant/robot.toml [body]; change a copy of it "
+                              "(robot_toml) instead of passing robot=RobotParams(...)")
 
 
 def profile_params(profile: str, robot_toml: Optional[str] = None, scenario: Optional[str] = None) -> dict:
@@ -74,15 +78,21 @@ def profile_params(profile: str, robot_toml: Optional[str] = None, scenario: Opt
     if profile != "robot":
         return {}
     prof = profile_models(profile, robot_toml)
-    # the rangers' distances corrected to the air's speed of sound (the AHRS reports its temperature)
-    out = {"ENC_CPR": prof.cpr, "RANGE_SCALE": prof.ranger.sound_speed / prof.ranger.assumed_speed,
-           **param_table().profile_values(profile)}
+    # the firmware's speed of sound is its own RANGE_SCALE ([profiles.robot], an assumed temperature), never
+    # the plant's air: the mismatch is a stated error (plant/robot.toml [ranger] temperature_c)
+    out = {"ENC_CPR": prof.cpr, **param_table().profile_values(profile)}
     arena = make_scenario(scenario).arena if scenario is not None else None
     if arena is not None:
         out.update(ARENA_XMIN=arena[0], ARENA_YMIN=arena[1], ARENA_XMAX=arena[2], ARENA_YMAX=arena[3])
     else:
         out["WALL_GAIN"] = 0.0            # no known walls: the correction stays off
     return out
+
+
+def config_body(config: WorldConfig) -> dict[str, float]:
+    """The body a configuration runs (plant.robot_body.body_summary): wheel radius, total mass, wheelbase, track."""
+    prof = profile_models(config.profile, config.robot_toml)
+    return body_summary(prof, config.robot if prof is None else body_params(prof, config.robot))
 
 
 def profile_scenario(config: WorldConfig, prof=None) -> Scenario:
@@ -116,7 +126,8 @@ class World:
         self.n_sub = int(round(config.physics_rate_hz / config.control_rate_hz))
         dur = config.duration_s if config.duration_s is not None else self.trajectory.duration_s
         self.n_steps = int(math.ceil(dur * config.control_rate_hz - 1e-9))
-        self.uncertainty = UncertaintyModel(config.robot, UncertaintyConfig(
+        self.nominal = config.robot if self.profile is None else body_params(self.profile, config.robot)
+        self.uncertainty = UncertaintyModel(self.nominal, UncertaintyConfig(
             fraction=config.uncertainty, variation=config.variation, seed=config.seed,
             step_time_s=self.scenario.payload_time_frac * self.trajectory.motion_s,
             payload_kg=self.scenario.payload_kg, **({} if self.profile is None else
@@ -268,6 +279,12 @@ class World:
             raise ConfigError(f"actuate() needs 4 duty counts in [-{full:g}, {full:g}], got {list(duty4)!r}")
         self._robot.advance_duty((n0 / full, n1 / full, n2 / full, n3 / full), [float(t) for t in torque4])
 
+    def board_event(self) -> Optional[str]:
+        """The oldest board event not yet taken (the robot profile's logic brown-out), else None."""
+        if self._robot is None or not self._robot.events:
+            return None
+        return self._robot.events.pop(0)
+
     def _account(self, s: tuple, T0: float, T1: float, T2: float, T3: float) -> None:
         """Take the period's end state s; advance time; accumulate energy, errors and contacts."""
         dt = self.dt
@@ -343,3 +360,7 @@ class World:
             "boundary_contacts": self._contacts,
             "sim_s": self.time_s,
         }
+
+    def body(self) -> dict[str, float]:
+        """The body that ran (nominal, before the uncertainty model): wheel radius, total mass, wheelbase, track."""
+        return body_summary(self.profile, self.nominal)      # = config_body(self.config)

@@ -20,9 +20,12 @@ from ..settings import CONTROLLERS, COMPARED
 JSON_KEYS = ("rms_position_error_m", "max_position_error_m", "rms_heading_error_deg", "energy_tau2",
              "final_position_error_m", "boundary_contacts", "sim_s", "wall_s", "rms_est_error_m",
              "rms_odometry_error_m", "final_odometry_error_m", "rms_est_heading_error_deg")
+# the body that ran (plant.world.config_body): wheel_radius_m, mass_total_kg, wheelbase_m, track_m, either profile
+BODY_JSON_KEY = "body"
 # printed in addition for --profile robot
 ROBOT_JSON_KEYS = ("profile", "heading_drift_deg", "saturation_s", "current_limit_s", "driver_peak_w", "slip_time_s",
-                   "slip_m", "electrical_energy_j", "battery_v_final", "battery_soc_used", "encoder_edges_lost",
+                   "slip_m", "electrical_energy_j", "battery_v_final", "battery_soc_used", "logic_battery_v_final",
+                   "brownout_s", "encoder_edges_lost",
                    "ranger_timeouts", "lambda_hat_final", "lambda_hat_peak", "lambda_true_final")
 
 
@@ -103,10 +106,10 @@ def run(args: argparse.Namespace) -> int:
         cparams = ControllerParams.from_toml(**explicit)
         toml = str(args.robot_toml) if args.robot_toml is not None else None
         if args.profile == "robot":                          # a bad file or rate is an argument error, before any run
-            from plant.params import RobotParams
+            from plant.robot_body import body_params
             from plant.robot_plant import check_physics_rate
             prof = profile(args.profile, toml)
-            check_physics_rate(prof, RobotParams(), prof.physics.rate_hz)
+            check_physics_rate(prof, body_params(prof), prof.physics.rate_hz)
         physics = args.physics_rate if args.physics_rate is not None else physics_rate_for(args.rate, 200.0)
         cfgs = [WorldConfig(scenario=args.scenario, controller=c, uncertainty=args.uncertainty, variation=args.variation,
                             seed=args.seed, control_rate_hz=args.rate, duration_s=args.duration, physics_rate_hz=physics,
@@ -117,16 +120,20 @@ def run(args: argparse.Namespace) -> int:
         return 2
     results = {c.controller: run_closed_loop(c, cparams) for c in cfgs}
     keys = JSON_KEYS + (ROBOT_JSON_KEYS if args.profile == "robot" else ())
+    from plant.world import config_body
+    body = config_body(cfgs[0])                              # the body that ran (the same for every controller)
     if args.json:
-        objs = {k: {key: r.metrics[key] for key in keys} for k, r in results.items()}
+        objs = {k: {**{key: r.metrics[key] for key in keys}, BODY_JSON_KEY: body} for k, r in results.items()}
         print(json.dumps(objs[ctrls[0]] if len(objs) == 1 else objs, indent=2))
     else:
         print(f"scenario {args.scenario}, uncertainty {args.uncertainty:g} ({args.variation}), seed {args.seed}, "
               f"profile {args.profile}")
+        print("body: " + ", ".join(f"{k} {v:.4g}" for k, v in body.items()))
         print(f"{'metric':28s}" + "".join(f"{k.upper():>14s}" for k in results))
         for key in keys:
             if key not in ("profile", "lambda_hat_final", "lambda_hat_peak", "lambda_true_final"):
-                print(f"{key:28s}" + "".join(f"{r.metrics[key]:14.6g}" for r in results.values()))
+                print(f"{key:28s}" + "".join(f"{r.metrics[key]:14.6g}" if r.metrics[key] is not None else f"{'-':>14s}"
+                                             for r in results.values()))
     if args.plot:
         from plant.plots import plot_comparison
         paths = plot_comparison({k.upper(): r for k, r in results.items()}, Path(args.plot))
