@@ -31,6 +31,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "ports": ("hil.cli.board", "list serial ports, marking Arduino Megas"),
     "flash": ("hil.cli.board", "program a board with avrdude"),
     "board": ("hil.cli.board", "start a virtual Arduino Mega 2560 (hil board virtual)"),
+    "farm": ("hil.cli.farm", "a labgrid board farm of virtual Megas (hil farm up --virtual N)"),
     "bench": ("hil.cli.bench", "measure speed, cost and headroom"),
     "golden": ("hil.cli.golden", "regenerate the golden recordings"),
     "campaign": ("hil.cli.campaign", "run grids of runs in parallel (local or Dask) and report their statistics"),

@@ -98,7 +98,10 @@ def avrdude_command(port: str, hex_path: Path, baud: int = 115200) -> list[str]:
 
 
 def add_flash_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--port", required=True, help="serial port of the board, e.g. /dev/ttyACM0")
+    p.add_argument("--port", required=True,
+                   help="serial port of the board, e.g. /dev/ttyACM0, or labgrid:PLACE (a labgrid farm's place)")
+    p.add_argument("--coordinator", default=None, metavar="HOST:PORT",
+                   help="--port labgrid:PLACE: the labgrid coordinator (default $LG_COORDINATOR, else 127.0.0.1:20408)")
     p.add_argument("file", nargs="?", type=Path, default=DEFAULT_HEX, help="HEX file (default build/avr/mecanum_hil.hex)")
     p.add_argument("--baud", type=int, default=115200, help="bootloader baud (default 115200)")
     p.add_argument("--dry-run", action="store_true", help="print the avrdude command and stop")
@@ -114,6 +117,11 @@ def run_flash(args) -> int:
     if args.dry_run:
         print(" ".join(cmd))
         return 0
+    if args.port.startswith("labgrid:"):      # the place held, its serial port on a local pty (hil.farm.flash)
+        from ..farm.flash import flash_port
+
+        with flash_port(args.port, args.baud, args.coordinator, say=lambda t: print(f"hil flash: {t}")) as device:
+            return run_flash(argparse.Namespace(**{**vars(args), "port": device}))
     if not args.port.startswith("COM") and not os.path.exists(args.port):
         raise ConfigError(f"port {args.port} does not exist", "plug the board in and pick a port from 'hil ports'")
     if not os.access(args.port, os.R_OK | os.W_OK):

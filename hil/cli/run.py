@@ -42,7 +42,8 @@ def add_session_arguments(p: argparse.ArgumentParser, default_profile: str = "pa
     """The options of a session-running command; `hil run` passes the robot of Table 6 in its field arena."""
     p.add_argument("--target", default="sim",
                    help="sim (AVR build under simavr), host (host build on a pty), or a port: /dev/ttyACM0, "
-                        "/dev/pts/N, rfc2217://host:port, socket://host:port (default: sim)")
+                        "/dev/pts/N, rfc2217://host:port, socket://host:port, labgrid:PLACE (a labgrid farm's "
+                        "place, acquired for the session; see --coordinator) (default: sim)")
     p.add_argument("--scenario", default=default_scenario, choices=SCENARIOS,
                    help=f"desired path (default {default_scenario}; "
                         + ("the field is the arena whose walls the robot's rangers see, which bounds its dead "
@@ -138,6 +139,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "recording in NAME.partial.mcap")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--coordinator", default=None, metavar="HOST:PORT",
+                   help="--target labgrid:PLACE: the labgrid coordinator (default $LG_COORDINATOR, else 127.0.0.1:20408)")
     p.add_argument("--live", type=port_number, nargs="?", const=8765, default=None, metavar="PORT",
                    help="serve the session live over the Foxglove WebSocket protocol on 127.0.0.1:PORT "
                         "(default 8765; 0 picks a free port): open it in Foxglove with 'Open connection'. "
@@ -208,13 +211,18 @@ def run(args) -> int:
         from ..live.forward import ForwardTarget
 
         ForwardTarget.parse(args.mavlink_forward)     # a bad address fails before anything starts
-    progress = Progress(f"hil run {cfg.target}", enabled=not args.quiet)
-    session = Session(cfg, progress=progress, live=live, mavlink_forward=args.mavlink_forward,
-                      record_thread=not args.no_record_thread, pin_core=not args.no_pin)
-    try:
-        result = session.run()
-    finally:
-        progress.close()
+    from ..farm.hold import session_on_place, shut_link
+
+    with session_on_place(cfg, args.coordinator, say=lambda text: print(f"hil run: {text}", file=sys.stderr)) as hold:
+        progress = Progress(f"hil run {args.target}", enabled=not args.quiet)
+        session = Session(cfg, progress=progress, live=live, mavlink_forward=args.mavlink_forward,
+                          record_thread=not args.no_record_thread, pin_core=not args.no_pin)
+        if hold is not None:                      # the exporter vanishing ends the session at once (exit 1)
+            hold.watch(shut_link(session))
+        try:
+            result = session.run()
+        finally:
+            progress.close()
     flat = result.flat()
     if args.json:
         json.dump({**flat, **watcher_figures(session)}, sys.stdout, indent=2, default=str)

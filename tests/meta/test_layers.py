@@ -4,7 +4,7 @@ Layers, lowest first (a module may import its own layer and those below):
   0 plant (simulator and float64 reference; imports nothing of the rig)
   1 hil's base modules: errors, paths, params, timeout, elf, dialect, protocol, signing, timing, summary
   2 hil.link, hil.record, hil.board       3 hil.faults
-  4 hil.replay, hil.plots, hil.live       5 hil.session
+  4 hil.replay, hil.plots, hil.live       5 hil.session, hil.farm
   6 hil.check, hil.campaign, hil.pytest_plugin
   7 hil.bench                             8 hil.cli, hil.__main__
 """
@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[2]
 RANK = {"plant": 0, "hil": 1, "hil.errors": 1, "hil.paths": 1, "hil.params": 1, "hil.timeout": 1, "hil.elf": 1,
         "hil.dialect": 1, "hil.protocol": 1, "hil.signing": 1, "hil.timing": 1, "hil.summary": 1,
         "hil.progress": 1, "hil.link": 2, "hil.record": 2, "hil.board": 2, "hil.faults": 3, "hil.replay": 4,
-        "hil.replay_sim": 4, "hil.replay_pins": 4, "hil.plots": 4, "hil.live": 4, "hil.session": 5, "hil.check": 6, "hil.campaign": 6,
+        "hil.replay_sim": 4, "hil.replay_pins": 4, "hil.plots": 4, "hil.live": 4, "hil.session": 5, "hil.farm": 5, "hil.check": 6, "hil.campaign": 6,
         "hil.pytest_plugin": 6, "hil.bench": 7, "hil.cli": 8, "hil.__main__": 8}
 
 

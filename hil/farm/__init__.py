@@ -1,0 +1,6 @@
+"""A board farm on labgrid: places of a labgrid coordinator as targets (labgrid:PLACE), flashing through a
+place's serial port, ``hil farm up`` (labgrid's coordinator and exporters with virtual Megas) and campaigns
+spread over places. Needs the [farm] extra (labgrid); nothing here imports labgrid until a farm is used.
+
+May import: hil's base modules, hil.board (the virtual Megas), and labgrid; not hil.session or above.
+"""
