@@ -5,7 +5,9 @@
         assert result.metrics["rms_position_error_m"] < 0.05
 
 Choose the target with ``pytest --hil-target sim|host|/dev/ttyACM0`` (or the
-HIL_TARGET environment variable); the default is ``sim``. Every session is
+HIL_TARGET environment variable); the default is ``sim``. With labgrid's plugin
+(the [farm] extra), ``pytest --lg-env env.yaml`` takes the port from the labgrid
+target instead (a RemotePlace is acquired for the run and released after). Every session is
 recorded to the test's tmp_path, and the path is in ``result.record``.
 ``result.ok`` is the session verdict (``result.failure`` names the failed criterion);
 pass ``verdict=hil.session.VerdictCriteria(...)`` to relax it for a faulted session.
@@ -28,9 +30,17 @@ def pytest_addoption(parser):
 
 
 @pytest.fixture(scope="session")
-def hil_target(request) -> str:
-    """The target this test run's HIL sessions use."""
-    return request.config.getoption("--hil-target")
+def hil_target(request):
+    """The target this test run's HIL sessions use; with labgrid's ``--lg-env FILE``, its target's serial port
+    (a RemotePlace held for the run: hil.farm.lgenv)."""
+    from hil.farm.lgenv import env_port, labgrid_env
+
+    env = labgrid_env(request.config)
+    if env is None:
+        yield request.config.getoption("--hil-target")
+        return
+    with env_port(env) as port:
+        yield port
 
 
 @pytest.fixture

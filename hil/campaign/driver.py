@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Optional
 
 from .executors import make_executor
+from .farm import farm_executor
 from .firmware import sha256_file
 from .results import write_results
 from .runner import CampaignTask, loop_of, sim_seconds
@@ -41,7 +42,7 @@ def make_tasks(runs: list, jobs: int, batch: Optional[int] = None) -> list:
     for run in runs:
         if loop_of(run) == "batch":
             groups.setdefault((run.scenario, run.duration_s, run.rate_hz), []).append(run)
-        elif run.target == "reference":
+        elif run.target == "reference" or not run.firmware:    # a farm's boards run what they are flashed with
             tasks.append([run])
         else:
             if run.firmware_sha256 not in blobs:
@@ -179,7 +180,8 @@ def run_campaign(spec: CampaignSpec, out: Path, kept: list, jobs: int = 1, dask:
                  retry_errors: bool = False, progress: bool = True, checkpoint_s: float = 5.0,
                  mixed_revisions: bool = False,
                  record_dir: Optional[str] = None, batch: Optional[int] = None,
-                 stream=None, dask_timeout_s: float = 10.0, executor=None) -> CampaignOutcome:
+                 stream=None, dask_timeout_s: float = 10.0, executor=None,
+                 coordinator: Optional[str] = None) -> CampaignOutcome:
     """Run every run of spec not already in kept (rows of an earlier, interrupted run), writing out as it goes.
     executor: one already started (a LocalExecutor kept across campaigns); the caller closes it. Otherwise one
     is made from jobs and dask (its start-up counts in the wall time) and closed at the end."""
@@ -205,7 +207,7 @@ def run_campaign(spec: CampaignSpec, out: Path, kept: list, jobs: int = 1, dask:
     last_write = t0
     owned = executor is None
     if owned:
-        executor = make_executor(jobs, dask, dask_timeout_s) if tasks else None
+        executor = (farm_executor(todo, coordinator) or make_executor(jobs, dask, dask_timeout_s)) if tasks else None
     new_rows: list = []
     try:
         for _task, rows in (executor.map(tasks) if executor else ()):

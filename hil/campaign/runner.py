@@ -190,8 +190,9 @@ def recording_path(folder: Path, run_id: str) -> Path:
     return path
 
 
-def _run_session(run: RunSpec, blobs: dict, record_dir: Optional[str]) -> dict:
-    """One emulated session (sim: the ELF under simavr; host: the host build), its SessionResult.flat()."""
+def _run_session(run: RunSpec, blobs: dict, record_dir: Optional[str], target: Optional[str] = None) -> dict:
+    """One emulated session (sim: the ELF under simavr; host: the host build), its SessionResult.flat();
+    ``target``: a board's port instead (a labgrid place's, hil.campaign.farm), running what it is flashed with."""
     from ..session import Session, SessionConfig
     from .firmware import materialize
 
@@ -200,10 +201,9 @@ def _run_session(run: RunSpec, blobs: dict, record_dir: Optional[str]) -> dict:
         if run.fail:
             raise FailedOnPurpose(f"seed {run.seed} is in the spec's fail_seeds")
         check_profile(run)
-        name, data = blobs[run.firmware_sha256]
-        path = materialize(name, data, run.firmware_sha256)
+        path = materialize(*blobs[run.firmware_sha256], run.firmware_sha256) if run.firmware_sha256 else None
         record = recording_path(Path(record_dir), run.run_id) if record_dir else None
-        cfg = SessionConfig(target=run.target, scenario=run.scenario, controller=run.controller,
+        cfg = SessionConfig(target=target or run.target, scenario=run.scenario, controller=run.controller,
                             uncertainty=run.uncertainty, variation=run.variation, rate_hz=run.rate_hz,
                             duration_s=run.duration_s, seed=run.seed, params=dict(run.params), record=record,
                             profile=run.profile,

@@ -34,6 +34,7 @@ from typing import Any, Optional
 
 from ..errors import ConfigError
 from ..session import CONTROLLERS, SCENARIOS, VARIATIONS, REPO_ROOT
+from ..farm.pool import is_pool, pool_targets     # a labgrid farm's places as one target (hil.campaign.farm)
 from plant.profiles import PROFILES, ROBOT_TOML     # paper (the paper's ideal robot) and robot (Table 6's parts)
 
 TARGETS = ("reference", "sim", "host")
@@ -154,7 +155,7 @@ class CampaignSpec:
             if not values:
                 raise ConfigError(f"campaign axis {axis} is empty", f"give at least one of {', '.join(allowed)}")
             for v in values:
-                if v not in allowed:
+                if v not in allowed and not (axis == "target" and is_pool(v)):   # labgrid:* / labgrid:PLACE
                     raise ConfigError(f"campaign axis {axis}: unknown value {v!r}", f"use {', '.join(allowed)}")
         for u in self.uncertainty:
             if not isinstance(u, (int, float)) or not 0.0 <= u <= 0.9:
@@ -183,9 +184,9 @@ class CampaignSpec:
         param_grid = list(itertools.product(*(self.params[n] for n in names))) or [()]
         runs: list[RunSpec] = []
         for target, scenario, controller, profile, unc, var, dur in itertools.product(
-                self.target, self.scenario, self.controller, self.profile, self.uncertainty, self.variation,
+                pool_targets(self.target), self.scenario, self.controller, self.profile, self.uncertainty, self.variation,
                 self.duration_s):
-            builds = [("", "")] if target == "reference" else firmware_for(target, self.firmware)
+            builds = [("", "")] if target == "reference" or is_pool(target) else firmware_for(target, self.firmware)
             for (fw, sha), pvals in itertools.product(builds, param_grid):
                 for seed in self.seeds:
                     runs.append(RunSpec(len(runs), target, scenario, controller, profile, float(unc), var, int(seed),

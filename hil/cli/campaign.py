@@ -28,6 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="run on a Dask cluster: tcp://HOST:8786 (an existing scheduler) or 'local' (a LocalCluster)")
     r.add_argument("--dask-timeout", type=float, default=10.0, metavar="SECONDS",
                    help="how long to try to reach the Dask scheduler (default 10)")
+    r.add_argument("--coordinator", default=None, metavar="HOST:PORT",
+                   help="target labgrid:* or labgrid:PLACE: the labgrid coordinator (default $LG_COORDINATOR)")
     r.add_argument("--resume", action="store_true", help="keep the rows already in RESULTS, run only the others")
     r.add_argument("--retry-errors", action="store_true", help="with --resume: run the failed rows again")
     r.add_argument("--mixed-revisions", action="store_true",
@@ -157,7 +159,7 @@ def _run(args) -> int:
                            mixed_revisions=args.mixed_revisions,
                            progress=not args.quiet, record_dir=str(args.record_dir) if args.record_dir else None,
                            batch=args.batch, checkpoint_s=args.checkpoint,
-                           dask_timeout_s=args.dask_timeout)
+                           dask_timeout_s=args.dask_timeout, coordinator=args.coordinator)
     failed_rows = [r for r in outcome.rows if r.get("status") != "ok"]
     gates = evaluate_gates(build_report(outcome.rows), spec.gates) if spec.gates else []
     if args.json:

@@ -12,13 +12,9 @@ from typing import Callable, Iterator
 from ..errors import HilError
 from .client import FarmClient, FarmError, SerialPort
 
-PREFIX = "labgrid:"
+from .pool import POOL_PREFIX as PREFIX, is_pool as is_farm_target
+
 WATCH_PERIOD_S = 0.5
-
-
-def is_farm_target(target) -> bool:
-    """True for 'labgrid:PLACE' (a place of a labgrid coordinator)."""
-    return isinstance(target, str) and target.startswith(PREFIX)
 
 
 def place_name(target: str) -> str:
@@ -76,10 +72,12 @@ class PlaceHold:
 
 
 @contextlib.contextmanager
-def hold_place(name: str, coordinator: str | None = None) -> Iterator[PlaceHold]:
+def hold_place(name: str, coordinator: str | None = None, client: FarmClient | None = None) -> Iterator[PlaceHold]:
     """The place acquired (or reused) with its NetworkSerialPort; released on the way out if acquired here,
-    whatever the way out (an error, Ctrl-C, SIGTERM turned into an exception)."""
-    client = FarmClient(coordinator)
+    whatever the way out (an error, Ctrl-C, SIGTERM turned into an exception). ``client``: a connection to share
+    (labgrid's gRPC client wants one event loop a process: threads holding places share it); else one of its own."""
+    own = client is None
+    client = client if client is not None else FarmClient(coordinator)
     try:
         acquired = client.acquire(name)
         hold = None
@@ -93,7 +91,8 @@ def hold_place(name: str, coordinator: str | None = None) -> Iterator[PlaceHold]
                 with contextlib.suppress(FarmError, Exception):
                     client.release(name)
     finally:
-        client.close()
+        if own:
+            client.close()
 
 
 def shut_link(session) -> Callable[[str], None]:
