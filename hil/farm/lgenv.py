@@ -37,8 +37,7 @@ def _remote_place(env, role: str) -> str | None:
     from labgrid.factory import target_factory
 
     resources, _ = target_factory.normalize_config(env.config.get_targets()[role])
-    places = resources.get("RemotePlace", {})
-    return next(iter(places.values()), {}).get("name") if places else None
+    return next(iter(resources.get("RemotePlace", {})), None)       # {place name: (args,)}
 
 
 def _port_of(target) -> str:
@@ -73,7 +72,20 @@ def env_port(env) -> Iterator[str]:
         yield _port_of(env.get_target(role))
     finally:
         if acquired:
-            with contextlib.suppress(Exception):
-                env.cleanup()                          # labgrid's session first: one gRPC loop at a time
-            with contextlib.suppress(Exception), FarmClient(coordinator) as client:
-                client.release(place)
+            _release(place, coordinator)
+
+
+def _release(place: str, coordinator: str) -> None:
+    """Release through labgrid's own session when the target made one (gRPC's asyncio client takes one event
+    loop a process: a second connection beside it does not connect), else through a connection of our own."""
+    from labgrid.remote.generated import labgrid_coordinator_pb2 as pb2
+    from labgrid.resource.remote import RemotePlaceManager
+
+    session = getattr(RemotePlaceManager.get(), "session", None)
+    with contextlib.suppress(Exception):
+        if session is not None and not session.stopping.is_set():
+            session.loop.run_until_complete(session.stub.ReleasePlace(pb2.ReleasePlaceRequest(placename=place)))
+            session.loop.run_until_complete(session.sync_with_coordinator())
+            return
+        with FarmClient(coordinator) as client:
+            client.release(place)
