@@ -261,16 +261,16 @@ def test_ctrl_c_stops_the_farm_and_leaves_no_process(farm):
 
 # --------------------------------------------------------------------------- flash, and an exporter that vanishes
 def test_flash_through_a_place_with_verify_then_a_session(bare_farm, hex_file, tmp_path):
-    from hil.board import write_image
+    from hil.board.image import BOOT_START, hex_bytes
 
-    want = tmp_path / "want.img"
-    write_image(want, hex_file)
+    want = bytes(hex_bytes(hex_file)[:BOOT_START])             # the application section avrdude writes
     image = bare_farm.state / "bench-0.img"
-    assert image.read_bytes() != want.read_bytes()             # erased: no firmware yet
+    app = lambda: image.read_bytes()[:BOOT_START] if image.exists() else b""  # noqa: E731
+    assert app() != want                                       # erased: no firmware yet
     out = bare_farm.hil("flash", "--port", "labgrid:bench-0", str(hex_file), timeout=600)
     assert out.returncode == 0, out.stderr + out.stdout
     assert "labgrid place bench-0 acquired" in out.stdout
-    wait_for(lambda: image.read_bytes() == want.read_bytes(), 30, "the flash image written back")
+    wait_for(lambda: app() == want, 30, "the flash image written back with the HEX's bytes")
     assert bare_farm.holder("bench-0") == "None"
     run = bare_farm.hil("run", "--target", "labgrid:bench-0", *SESSION, *RELAXED, "--duration", "1", "--json")
     assert run.returncode == 0, run.stderr
