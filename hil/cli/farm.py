@@ -49,6 +49,7 @@ def run(args) -> int:
     cfg = FarmConfig(boards=args.virtual, port=args.port, load=args.load, free_run=args.free_run,
                      prefix=args.prefix, state_dir=args.state_dir)
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    signal.signal(signal.SIGINT, signal.default_int_handler)   # Ctrl-C, even where a shell started us ignoring it
     farm = Farm(cfg)
     try:
         farm.start()

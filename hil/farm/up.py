@@ -154,9 +154,11 @@ class Farm:
 
         async def create():
             stub = client.session.stub
-            if name not in client.session.places:
+            place = client.session.places.get(name)     # kept from an earlier farm in the same --state-dir
+            if place is None:
                 await stub.AddPlace(pb2.AddPlaceRequest(name=name))
-            await stub.AddPlaceMatch(pb2.AddPlaceMatchRequest(placename=name, pattern=pattern))
+            if place is None or not place.hasmatch(pattern.split("/")):
+                await stub.AddPlaceMatch(pb2.AddPlaceMatchRequest(placename=name, pattern=pattern))
             await client.session.sync_with_coordinator()
 
         client._call(create(), what="create places on")
