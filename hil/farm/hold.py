@@ -5,6 +5,7 @@ holds it), take its serial port, watch that its exporter stays, and release what
 from __future__ import annotations
 
 import contextlib
+import signal
 import threading
 from dataclasses import dataclass, field
 from typing import Callable, Iterator
@@ -79,20 +80,39 @@ def hold_place(name: str, coordinator: str | None = None, client: FarmClient | N
     own = client is None
     client = client if client is not None else FarmClient(coordinator)
     try:
-        acquired = client.acquire(name)
-        hold = None
-        try:
-            hold = PlaceHold(name, client, client.serial_port(name), acquired)
-            yield hold
-        finally:
-            if hold is not None:
-                hold.stop_watching()
-            if acquired and client.connected:
-                with contextlib.suppress(FarmError, Exception):
-                    client.release(name)
+        with _sigterm_as_interrupt():
+            acquired = client.acquire(name)
+            hold = None
+            try:
+                hold = PlaceHold(name, client, client.serial_port(name), acquired)
+                yield hold
+            finally:
+                if hold is not None:
+                    hold.stop_watching()
+                if acquired and client.connected:
+                    with contextlib.suppress(FarmError, Exception):
+                        client.release(name)
     finally:
         if own:
             client.close()
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """In the main thread, SIGTERM raises KeyboardInterrupt while a place is held, so the way out releases it
+    (Python's default for SIGTERM ends the process where it stands, with the place still acquired)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt("SIGTERM")
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def shut_link(session) -> Callable[[str], None]:

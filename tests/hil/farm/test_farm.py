@@ -137,7 +137,8 @@ def test_a_coordinator_that_does_not_answer_is_one_line_exit_2(farm):
             c.close()
 
 
-def test_ctrl_c_mid_session_releases_the_place(farm, tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_ctrl_c_or_sigterm_mid_session_releases_the_place(farm, tmp_path, sig):
     record = tmp_path / "cut.mcap"
     proc = subprocess.Popen([*HIL, "run", "--target", "labgrid:mega-0", *SESSION, *RELAXED,
                              "--duration", "60", "--record", str(record)], cwd=ROOT,
@@ -145,7 +146,7 @@ def test_ctrl_c_mid_session_releases_the_place(farm, tmp_path):
     try:
         wait_for(lambda: farm.holder("mega-0") != "None", 60, "acquiring mega-0")
         wait_for(lambda: farm.board_status("mega-0")[0].get("rx_bytes", 0) > 2000, 60, "the session's traffic")
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
