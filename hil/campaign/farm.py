@@ -105,8 +105,10 @@ class FarmExecutor:
                             why = hold.lost or f"{type(exc).__name__}: {exc}"
                             rows = [dict(_error_row(r, _Lost(why), 0.0), place=place) for r in task.runs]
                         done.put((task, rows))
+                        if self._stop.is_set():
+                            return
                         failed = place_failed(rows) or (hold.lost and f"PlaceLost: {hold.lost}")
-                        if failed:
+                        if failed and not self._stop.is_set():      # an interrupt's killed worker is no failure
                             self._say(f"place {place} failed ({failed}); the other places go on")
                             return
                 finally:

@@ -15,7 +15,7 @@ import time
 import pyarrow.parquet as pq
 import pytest
 
-from helpers.farm import HIL, RELAXED, ROOT, SESSION, descendants
+from helpers.farm import HIL, RELAXED, ROOT, SESSION, alive, descendants
 
 pytestmark = pytest.mark.farm
 pytest_plugins = ["pytester"]
@@ -219,6 +219,27 @@ def test_a_campaign_over_two_places_and_its_resume(farm, tmp_path):
     assert [r["run_id"] for r in resumed[:4]] == [r["run_id"] for r in got]
     assert all(ran_on_a_place(r, farm.places) for r in resumed)
     assert farm.holder("mega-0") == "None" and farm.holder("mega-1") == "None"
+
+
+def test_ctrl_c_mid_campaign_keeps_the_rows_and_releases_every_place(farm, tmp_path):
+    out_file = tmp_path / "cut.parquet"
+    proc = subprocess.Popen([*HIL, "campaign", "run", "--target", "labgrid:*", "--controller", "ah2", "--duration", "2",
+                             "--rate", "25", "--seeds", "0..40", "--out", str(out_file), "--quiet", "--checkpoint", "0.5"], cwd=ROOT,
+                            env=farm.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for(lambda: out_file.exists() and len(rows(out_file)) >= 2, 240, "two finished runs")
+        workers = descendants(proc.pid)                         # the places' worker processes among them
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "failed" not in err                                 # an interrupt is not a place failing
+    kept = rows(out_file)
+    assert 2 <= len(kept) < 41 and all(ran_on_a_place(r, farm.places) for r in kept)
+    assert farm.holder("mega-0") == "None" and farm.holder("mega-1") == "None"
+    wait_for(lambda: not any(alive(p) for p in workers), 10, "the workers ending")
 
 
 def test_a_campaign_whose_place_fails_keeps_going_on_the_other(farm, tmp_path):
