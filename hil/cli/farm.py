@@ -67,6 +67,8 @@ def run(args) -> int:
     except (_Stop, KeyboardInterrupt):
         return 0
     finally:
+        started = bool(farm.procs)
         farm.stop()
         signal.signal(signal.SIGTERM, previous)
-        print("hil farm: stopped", file=sys.stderr)
+        if started:
+            print("hil farm: stopped", file=sys.stderr)
