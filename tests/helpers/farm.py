@@ -117,11 +117,23 @@ class RunningFarm:
 
 
 def kill_leftovers(farm: RunningFarm) -> None:
+    """A farm a test did not stop (a subset of the tests ran): SIGTERM as a user would, then whatever is left
+    is killed and its state folder removed."""
+    import shutil
+
     if farm.proc.poll() is None:
-        for pid in descendants(farm.proc.pid):
+        below = descendants(farm.proc.pid)
+        farm.proc.send_signal(signal.SIGTERM)
+        try:
+            farm.proc.wait(60)
+        except subprocess.TimeoutExpired:
+            farm.proc.kill()
+            farm.proc.wait()
+        for pid in below:                    # only the farm's own programs, still there
             try:
-                os.kill(pid, signal.SIGKILL)
-            except ProcessLookupError:
+                cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
+                if alive(pid) and any(k in cmd for k in (b"labgrid-", b"ser2net", b"virtual_mega")):
+                    os.kill(pid, signal.SIGKILL)
+            except (OSError, ProcessLookupError):
                 pass
-        farm.proc.kill()
-        farm.proc.wait()
+    shutil.rmtree(farm.state, ignore_errors=True)
