@@ -35,6 +35,7 @@ from typing import Any, Optional
 from .. import settings
 from ..errors import ConfigError
 from ..session import REPO_ROOT
+from ..farm.pool import is_pool, pool_targets     # a labgrid farm's places as one target (hil.campaign.farm)
 from plant.profiles import PROFILES, ROBOT_TOML     # paper (the paper's ideal robot) and robot (Table 6's parts)
 
 TARGETS = ("reference", "sim", "host")
@@ -149,7 +150,7 @@ class CampaignSpec:
         """Every axis value known and in range; ConfigError (exit 2) naming the first bad one."""
         from ..params import ParamTable
 
-        if not self.target or any(t not in TARGETS for t in self.target):
+        if not self.target or any(t not in TARGETS and not is_pool(t) for t in self.target):   # labgrid:* / labgrid:PLACE
             raise ConfigError(f"campaign axis target: {self.target!r} is not a list of {', '.join(TARGETS)}",
                               f"use {', '.join(TARGETS)}")
         for axis in settings.GRID_AXES:          # hil.settings' choices and ranges, as on the command line
@@ -186,9 +187,9 @@ class CampaignSpec:
         param_grid = list(itertools.product(*(self.params[n] for n in names))) or [()]
         runs: list[RunSpec] = []
         for target, scenario, controller, profile, unc, var, dur in itertools.product(
-                self.target, self.scenario, self.controller, self.profile, self.uncertainty, self.variation,
+                pool_targets(self.target), self.scenario, self.controller, self.profile, self.uncertainty, self.variation,
                 self.duration_s):
-            builds = [("", "")] if target == "reference" else firmware_for(target, self.firmware)
+            builds = [("", "")] if target == "reference" or is_pool(target) else firmware_for(target, self.firmware)
             for (fw, sha), pvals in itertools.product(builds, param_grid):
                 for seed in self.seeds:
                     runs.append(RunSpec(len(runs), target, scenario, controller, profile, float(unc), var, int(seed),
