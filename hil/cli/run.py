@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -141,12 +142,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--live", type=port_number, nargs="?", const=8765, default=None, metavar="PORT",
                    help="serve the session live over the Foxglove WebSocket protocol on 127.0.0.1:PORT "
                         "(default 8765; 0 picks a free port): open it in Foxglove with 'Open connection'. "
-                        "A slow viewer loses frames (counted in the summary), never slows the session")
+                        "(Foxglove WebSocket protocol, subprotocol foxglove.websocket.v1 or foxglove.sdk.v1). "
+                        "A slow viewer loses frames (counted per viewer in the summary; one that does not "
+                        "read at all is disconnected), never slows the session")
     p.add_argument("--live-wait", type=positive_float, default=None, metavar="S",
                    help="with --live: hold the start until a viewer subscribes, at most S seconds "
                         "(a lockstep session may otherwise end before Foxglove connects)")
     p.add_argument("--live-host", default="127.0.0.1", metavar="ADDR",
-                   help="interface for --live (default 127.0.0.1, this machine only)")
+                   help="interface for --live (default 127.0.0.1, this machine only; ::1 for IPv6, 0.0.0.0 for every "
+                        "interface)")
     p.add_argument("--no-pin", action="store_true",
                    help="sim: let the rig and its bridge run on any core (default: both on one, where they "
                         "hand over to each other faster)")
@@ -167,8 +171,12 @@ def watcher_rows(session) -> list[tuple[str, object, str]]:
     """Summary rows of the live view and the MAVLink mirror, when they ran."""
     rows = []
     if session.live is not None:
-        rows.append(("live view " + session.live.url, f"{session.live.sent} frames sent, "
-                     f"{session.live.dropped} dropped", ""))
+        live = session.live
+        rows.append(("live view " + live.url, f"{live.sent} frames served, {live.dropped} dropped before "
+                     f"the server, {len(live.viewer_stats)} viewer(s)", ""))
+        for k, v in enumerate(live.viewer_stats, 1):
+            rows.append((f"  viewer {k} ({v.peer})", f"{v.sent} frames sent, {v.dropped} dropped"
+                         + (f", disconnected: {v.disconnected}" if v.disconnected else ""), ""))
     if session.forwarder is not None:
         fw = session.forwarder
         rows.append((f"mavlink forward udp:{fw.target.host}:{fw.target.port}",
@@ -181,7 +189,8 @@ def watcher_figures(session) -> dict:
     out = {}
     if session.live is not None:
         out.update(live_url=session.live.url, live_frames_sent=session.live.sent,
-                   live_frames_dropped=session.live.dropped)
+                   live_frames_dropped=session.live.dropped,
+                   live_viewers=[dataclasses.asdict(v) for v in session.live.viewer_stats])
     if session.forwarder is not None:
         out.update(mavlink_forward_datagrams=session.forwarder.datagrams,
                    mavlink_forward_dropped=session.forwarder.dropped)

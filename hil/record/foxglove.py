@@ -40,6 +40,8 @@ SCENE_BEAMS = "/scene/beams"
 SCENE_WHEELS = "/scene/wheels"
 POSE_ERROR = "/pose/error"
 #: Every channel this module writes: derived views of the session for Foxglove, never inputs of check/replay.
+#: Written once at the start (a live viewer that joins later is handed the last one).
+STATIC_TOPICS = (PATH_DESIRED, SCENE_ARENA, SCENE_ROBOT)
 TOPICS = (TF, POSE_TRUE, POSE_ESTIMATE, PATH_DESIRED, SCENE_ARENA, SCENE_ROBOT, SCENE_BEAMS, SCENE_WHEELS, POSE_ERROR)
 
 POSE_ERROR_SCHEMA = {

@@ -121,11 +121,10 @@ class Session:
             sinks.append(recorder_sink(self.recorder))
         if self.live_config is not None:
             from ..live.server import LiveServer
-            from ..record.foxglove import foxglove_channels
-
             from ..live.tee import LiveTee
+            from ..record.foxglove import STATIC_TOPICS, foxglove_channels
 
-            self.live = LiveServer(self.live_config, foxglove_channels().values())
+            self.live = LiveServer(self.live_config, foxglove_channels().values(), latched=STATIC_TOPICS)
             self._tee = LiveTee(self.recorder, self.live)
             sinks.append(self.live.sink)
             self.events.append(f"live view on {self.live.url}")
@@ -158,6 +157,13 @@ class Session:
             self.worker.close()                  # what the writer thread still holds goes in first
         except Exception as exc:  # reported by drain() when the session itself went well
             self.events.append(f"the recording's writer failed: {exc}")
+        try:
+            if self.recorder is not None:        # before the watchers and the link: nothing they do keeps it open
+                self.recorder.close()
+        finally:
+            self._close_watchers_and_link()
+
+    def _close_watchers_and_link(self) -> None:
         for watcher in (self.live, self.forwarder):
             if watcher is not None:
                 try:
@@ -169,8 +175,6 @@ class Session:
                 self.link.close()
             except Exception as exc:  # closing must not hide the session's own error
                 self.events.append(f"closing the link failed: {exc}")
-        if self.recorder is not None:
-            self.recorder.close()
 
     def _log(self, level: int, text: str) -> None:
         self.events.append(text)
