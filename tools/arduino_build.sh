@@ -3,7 +3,8 @@
 # recipe: core compiled into core.a, the .ino with <Arduino.h> prepended, src/ recursively, -Os,
 # LTO, gc-sections), against Debian's Arduino AVR core (package arduino-core-avr, 1.8.7). It
 # proves the sketch layout builds with the Arduino core and gives an ELF the rig can run under
-# simavr; arduino-cli itself is not packaged for Debian.
+# simavr, and beside it OUT.hex, the Intel HEX arduino-cli writes for uploading (hil flash, avrdude);
+# arduino-cli itself is not packaged for Debian.
 #   tools/arduino_build.sh SKETCH_DIR OUT.elf
 set -euo pipefail
 sketch=${1:?usage: arduino_build.sh SKETCH_DIR OUT.elf}
@@ -54,5 +55,6 @@ done < <(find "$sketch/src" -type f \( -name '*.c' -o -name '*.cpp' -o -name '*.
 
 avr-gcc -w -Os -g -flto -fuse-linker-plugin -Wl,--gc-sections -mmcu=atmega2560 -o "$out" \
   "$obj"/sketch/*.o "$obj/core.a" -L"$obj" -lm
+avr-objcopy -O ihex -R .eeprom "$out" "${out%.elf}.hex"     # platform.txt's recipe.objcopy.hex.pattern
 avr-size -A "$out" | awk '$1==".text"{t=$2} $1==".data"{d=$2} $1==".bss"{b=$2} $1==".noinit"{n=$2}
   END{printf "sketch (Arduino core): flash %d B, static SRAM %d B\n", t+d, d+b+n}'

@@ -7,11 +7,11 @@ import json
 import os
 import shutil
 import signal
-import subprocess
 import sys
 from pathlib import Path
 
-from ..errors import ConfigError, HilError
+from ..board.flash import avrdude_command
+from ..errors import ConfigError
 from ..paths import FIRMWARE_HEX
 
 DEFAULT_HEX = FIRMWARE_HEX
@@ -91,28 +91,29 @@ def run_ports(args) -> int:
     return 0
 
 
-def avrdude_command(port: str, hex_path: Path, baud: int = 115200) -> list[str]:
-    """avrdude for the Mega 2560's stk500v2 bootloader ('wiring' programmer)."""
-    return ["avrdude", "-p", "m2560", "-c", "wiring", "-P", port, "-b", str(baud), "-D",
-            "-U", f"flash:w:{hex_path}:i"]
-
-
 def add_flash_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port", required=True, help="serial port of the board, e.g. /dev/ttyACM0")
-    p.add_argument("file", nargs="?", type=Path, default=DEFAULT_HEX, help="HEX file (default build/avr/mecanum_hil.hex)")
+    p.add_argument("file", nargs="?", type=Path, default=DEFAULT_HEX,
+                   help="the firmware: an AVR ELF (converted to HEX with avr-objcopy) or an Intel HEX, "
+                        "e.g. build/avr/mecanum_hil.elf or build/sketch/mecanum_hil.hex "
+                        "(default build/avr/mecanum_hil.hex)")
     p.add_argument("--baud", type=int, default=115200, help="bootloader baud (default 115200)")
+    p.add_argument("--quiet", action="store_true", help="no avrdude progress (its output only on failure)")
     p.add_argument("--dry-run", action="store_true", help="print the avrdude command and stop")
 
 
 def run_flash(args) -> int:
+    from ..board.flash import flash, image_kind
+
     hex_path = Path(args.file)
-    if not hex_path.exists():
+    if not hex_path.is_file():
         raise ConfigError(f"firmware file {hex_path} not found", "build it with 'make firmware'")
-    if hex_path.suffix.lower() not in (".hex", ".elf"):
-        raise ConfigError(f"{hex_path} is not a .hex or .elf file", "pass build/avr/mecanum_hil.hex")
-    cmd = avrdude_command(args.port, hex_path, args.baud)
+    kind = image_kind(hex_path)
     if args.dry_run:
-        print(" ".join(cmd))
+        written = Path("TMP") / f"{hex_path.stem}.hex" if kind == "elf" else hex_path
+        if kind == "elf":
+            print(f"avr-objcopy -O ihex -R .eeprom {hex_path} {written}")
+        print(" ".join(avrdude_command(args.port, written, args.baud)))
         return 0
     if not args.port.startswith("COM") and not os.path.exists(args.port):
         raise ConfigError(f"port {args.port} does not exist", "plug the board in and pick a port from 'hil ports'")
@@ -121,14 +122,9 @@ def run_flash(args) -> int:
                           "add yourself to the 'dialout' group (sudo usermod -aG dialout $USER) and log in again")
     if shutil.which("avrdude") is None:
         raise ConfigError("avrdude is not installed", "run 'make setup' (tools/setup.sh installs it)")
-    if os.path.islink(args.port):       # a stable name (e.g. the virtual board's --link): avrdude gets the device
-        cmd = avrdude_command(os.path.realpath(args.port), hex_path, args.baud)
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["no output"]
-        raise HilError(f"avrdude failed on {args.port}: {tail[0]}",
-                       "check the port and that nothing else (a serial monitor, a running 'hil run') holds it")
-    print(f"flashed {hex_path} to {args.port}")
+    port = os.path.realpath(args.port) if os.path.islink(args.port) else args.port   # avrdude gets the device
+    image = flash(port, hex_path, args.baud, quiet=args.quiet)
+    print(f"flashed {hex_path} to {args.port} ({image.size} B written and verified)")
     return 0
 
 

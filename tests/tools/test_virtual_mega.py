@@ -208,6 +208,59 @@ def test_hil_flash_programs_through_the_bootloader(make_board):
     flash_and_check(make_board(hex_path=None, free_run=True, link=True), SLOW_READER_HEX)
 
 
+def test_hil_flash_writes_an_elf_as_the_hex_made_from_it_verifies_it_and_shows_progress(make_board):
+    """Issue 32 item 1: an ELF (what the build makes) is converted, not handed to avrdude as HEX; avrdude's
+    write and read-back progress bars reach the user, and 'verified' is checked, not assumed."""
+    board = make_board(hex_path=None, free_run=True, link=True)
+    elf = require(SLOW_READER_HEX.with_suffix(".elf"))               # the ELF that HEX was made from
+    r = hil("flash", "--port", board.device, str(elf), timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert f"flashed {elf}" in r.stdout and "written and verified" in r.stdout
+    assert "converted from ELF" in r.stderr
+    assert "Writing |" in r.stderr and "Reading |" in r.stderr and "bytes of flash verified" in r.stderr
+    board.wait_status(lambda s: s["mode"] == "application", timeout_s=30)
+    board.stop()
+    image = Path(board.cfg.flash).read_bytes()
+    assert image[:BOOT_START] == bytes(hex_bytes(SLOW_READER_HEX)[:BOOT_START])
+
+
+def test_hil_flash_refuses_a_file_that_is_neither_elf_nor_hex(tmp_path):
+    bogus = tmp_path / "firmware.elf"
+    bogus.write_bytes(b"MZ\x90\x00 not an AVR image")
+    r = hil("flash", "--port", "/dev/ttyACM0", str(bogus))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1
+    assert "neither an ELF nor an Intel HEX" in r.stderr
+
+
+def test_a_failed_flash_says_why_not_thank_you():
+    """avrdude's own output of a board that never answers (recorded from avrdude 7.1 on a silent pty)."""
+    from hil.board.flash import failure_lines
+
+    out = ('avrdude OS error: ioctl("TIOCMGET"): Inappropriate ioctl for device\n' + "avrdude error: timeout\n" * 6
+           + "avrdude error: timeout communicating with programmer\n"
+           + "avrdude error: unable to open programmer wiring on port /dev/pts/1\n\navrdude done.  Thank you.\n\n")
+    why = failure_lines(out)
+    assert why[-1] == "avrdude error: unable to open programmer wiring on port /dev/pts/1"
+    assert "timeout communicating with programmer" in why[-2] and not any("Thank you" in w for w in why)
+
+
+@pytest.mark.slow
+def test_hil_flash_programs_the_sketchs_hex_and_verifies_it(make_board):
+    """The Arduino sketch build (tools/arduino_build.sh) writes the HEX an upload needs, and it flashes."""
+    from helpers.firmware import build_firmware
+
+    build_firmware(BUILD, "sketch-elf")
+    sketch_hex = require(BUILD / "sketch" / "mecanum_hil.hex")
+    board = make_board(hex_path=None, free_run=True, link=True)
+    r = hil("flash", "--port", board.device, str(sketch_hex), timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert "Writing |" in r.stderr and "bytes of flash verified" in r.stderr
+    board.wait_status(lambda s: s["mode"] == "application", timeout_s=60)
+    board.stop()
+    image = Path(board.cfg.flash).read_bytes()
+    assert image[:BOOT_START] == bytes(hex_bytes(sketch_hex)[:BOOT_START])
+
+
 @pytest.mark.slow
 def test_hil_flash_programs_the_whole_firmware_and_it_runs(make_board, tmp_path):
     """The 95 KB firmware through the bootloader (about 20 s free-running here), then a session on it."""
