@@ -27,6 +27,22 @@ if [ ${#missing[@]} -gt 0 ]; then
   $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 
+# Foxglove's own WebSocket client (npm @foxglove/ws-protocol), the independent viewer the live-view tests use:
+# installed into tools/ws-client/node_modules from its committed package-lock.json (npm ci)
+if ! command -v npm >/dev/null; then
+  echo "setup: installing Debian packages: nodejs npm"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO=sudo
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq && $SUDO apt-get install -y -qq --no-install-recommends nodejs npm >/dev/null
+fi
+WS_CLIENT=tools/ws-client
+ws_want=$(sha256sum "$WS_CLIENT/package-lock.json" | cut -d' ' -f1)
+if [ ! -f "$WS_CLIENT/node_modules/.installed" ] || [ "$(cat "$WS_CLIENT/node_modules/.installed")" != "$ws_want" ]; then
+  echo "setup: installing $WS_CLIENT (npm ci)"
+  npm ci --prefix "$WS_CLIENT" --no-audit --no-fund --loglevel=error >/dev/null
+  echo "$ws_want" > "$WS_CLIENT/node_modules/.installed"
+fi
+
 PY=${PYTHON:-python3}
 if [ ! -x "$VENV/bin/python" ]; then
   echo "setup: creating $VENV"
