@@ -75,7 +75,8 @@ def add_session_arguments(p: argparse.ArgumentParser, default_profile: str = "pa
     p.add_argument("--host-binary", type=Path, default=None, help="host build for --target host")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--realtime", dest="realtime", action="store_true", default=None,
-                      help="pace by the wall clock (default for boards)")
+                      help="pace by the wall clock (default for boards; with --target sim, simavr's emulated "
+                           "time is held to the wall clock: N s of session take N s)")
     mode.add_argument("--lockstep", dest="realtime", action="store_false",
                       help="advance the plant only when the command arrived (default for sim and host)")
     p.add_argument("--timeout", type=positive_float, default=5.0, help="longest wait for any reply, and longest run of unanswered sensor frames, s (default 5)")

@@ -74,8 +74,13 @@ def info(path: str | Path) -> dict[str, Any]:
         "duration_s": (end - start) / 1e9 if start is not None else 0.0,
         "log_clock": log_clock(rec), "session_start_s": s_first, "session_end_s": s_last,
         "session_s": (s_last - s_first) if s_first is not None else None,
-        "channels": channels, "metadata": rec.metadata,
+        "channels": channels, "metadata": rec.metadata, "started_utc": started_utc(rec.metadata),
     }
+
+
+def started_utc(metadata: dict) -> str | None:
+    """When the session (or replay) that wrote the recording started, UTC ISO 8601; None in older recordings."""
+    return (metadata.get("hil.session") or metadata.get("hil.replay") or {}).get("started_utc") or None
 
 
 def _t(ns: int | None) -> str:
@@ -101,6 +106,10 @@ def format_info(d: dict[str, Any]) -> str:
     for why in d.get("foreign") or ():
         lines.append(f"foreign:   {why} (readers refuse this file)")
     clock = d.get("log_clock", "unknown")
+    started = d.get("started_utc")
+    if started:
+        lines.append(f"started:   {started.replace('T', ' ').rstrip('Z')} UTC (wall clock; log times below are "
+                     "session time from 0)")
     if d.get("session_s") is not None:
         lines.append(f"session:   {d['session_s']:.3f} s of session time "
                      f"({d['session_start_s']:.3f} .. {d['session_end_s']:.3f} s)")

@@ -1,7 +1,8 @@
 """The control loop: each period the plant's sensor frame goes out, the firmware's torques come back.
 
 Lockstep links (simavr's emulated time, the host build's session time) are run to each
-control instant; real time is paced by the wall clock. A clean lockstep link waits for
+control instant (with --realtime, no sooner than the wall clock reaches it); real time is paced by
+the wall clock. A clean lockstep link waits for
 every reply; real time and any faulted link keep the fixed schedule (a reply counts until
 the next control instant). ``--timeout`` bounds the longest run of unanswered frames.
 """
@@ -59,9 +60,12 @@ class ControlLoop:
         replies = Timeout(cfg.timeout_s, clock=port.now_ns)     # --timeout: longest run of unanswered frames
         answer_ns = now
         scheduled = port.scheduled
+        paced_from = time.monotonic()     # --realtime on a lockstep link: emulated time kept to the wall clock
         while not world.done:
             t_k = self.t0_ns + k * dt_ns + slip_ns
             if scheduled:
+                if realtime:
+                    _pace(paced_from + (t_k - self.t0_ns) / 1e9)
                 if port.now_ns() < t_k:
                     port.ingest(port.link.advance_to(t_k))
             elif realtime:
@@ -185,3 +189,10 @@ class ControlLoop:
             if left <= 0:
                 return
             port.ingest(port.link.poll(min(left, 0.002)))
+
+
+def _pace(wall_s: float) -> None:
+    """Sleep until the monotonic clock reads ``wall_s`` (a lockstep link run in real time)."""
+    left = wall_s - time.monotonic()
+    if left > 0:
+        time.sleep(left)

@@ -6,6 +6,8 @@ import dataclasses
 import hashlib
 import json
 import subprocess
+import time
+from datetime import datetime, timezone
 from pathlib import Path
 
 from .. import __version__, dialect
@@ -44,11 +46,19 @@ def portable_path(value) -> str:
 #: (params and verdict as text) and what the session adds. Readers and tests use this list.
 SESSION_METADATA_KEYS: tuple[str, ...] = (
     *(f.name for f in dataclasses.fields(SessionConfig)),
-    "git_revision", "dialect_hash", "firmware_file", "firmware_sha256", "rig_version")
+    "git_revision", "dialect_hash", "firmware_file", "firmware_sha256", "rig_version",
+    "started_utc", "started_unix_ns")
 
 
-def session_metadata(cfg: SessionConfig) -> dict[str, str]:
-    """The hil.session metadata record of a session with these settings."""
+def utc_text(unix_ns: int) -> str:
+    """ISO 8601 in UTC to the microsecond, e.g. 2026-12-24T13:50:01.123456Z."""
+    return datetime.fromtimestamp(unix_ns / 1e9, tz=timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+
+
+def session_metadata(cfg: SessionConfig, started_unix_ns: int | None = None) -> dict[str, str]:
+    """The hil.session metadata record of a session with these settings; ``started_unix_ns``: the
+    wall-clock instant the session started (default now). Log times stay session time (from 0), so
+    the date is here."""
     fw_file = (cfg.elf or DEFAULT_ELF) if cfg.kind == "sim" else (
         (cfg.host_binary or DEFAULT_HOST) if cfg.kind == "host" else None)
     meta = {k: portable_path(v) for k, v in dataclasses.asdict(cfg).items() if k not in ("params", "verdict")}
@@ -57,6 +67,8 @@ def session_metadata(cfg: SessionConfig) -> dict[str, str]:
                 git_revision=git_revision(), dialect_hash=f"0x{dialect.dialect_hash():08x}",
                 firmware_file=portable_path(fw_file or ""), firmware_sha256=file_sha256(fw_file),
                 rig_version=__version__)
+    started = time.time_ns() if started_unix_ns is None else int(started_unix_ns)
+    meta.update(started_utc=utc_text(started), started_unix_ns=str(started))
     return meta
 
 

@@ -81,9 +81,13 @@ class Session:
             from ..record import Recorder
 
             Path(cfg.record).parent.mkdir(parents=True, exist_ok=True)
-            self.recorder = Recorder(Path(cfg.record), metadata=session_metadata(cfg), flush_interval_s=1.0,
+            meta = session_metadata(cfg)
+            self.recorder = Recorder(Path(cfg.record), metadata=meta, flush_interval_s=1.0,
                                      overwrite=cfg.overwrite,
                                      inputs=(cfg.elf or DEFAULT_ELF, cfg.host_binary or DEFAULT_HOST, cfg.signing_key))
+            # the date where Foxglove's log panel shows it (log times are session time, from 0)
+            self.recorder.event(2, f"session started {meta['started_utc']} (UTC); log times count session "
+                                   "time from 0", 0)
         scene = self._open_watchers()
         self.loop.recorder = self._tee if self.live is not None else self.recorder
         if self.pin_core and cfg.kind == "sim":   # before the bridge starts: it inherits the core
@@ -200,7 +204,9 @@ class Session:
         try:
             self._open()
             if self.live is not None and self.live_config.wait_for_viewer_s > 0:
+                waited = time.monotonic()
                 came = self.live.wait_for_viewer()
+                wall0 += time.monotonic() - waited     # waiting for a viewer is not the session's time
                 self._log(2 if came else 3, f"live view: {'a viewer subscribed' if came else 'no viewer'} "
                                             f"on {self.live.url}; starting")
             if cfg.io == "pins":                 # the robot's parts on the firmware's pins from power-on (hil.session.pins)
