@@ -19,6 +19,7 @@ from .errors import HilError, LinkTimeout
 from .protocol import FrameDecoder
 from plant.wire import HilStatus
 from .params import DEFAULT_BAUD, F_CPU_HZ
+from .replay_scene import replay_scene
 from .replay_pins import BOARD_RANGES_NEW, board_frame, read_board_sensors  # noqa: F401 (hil check reads them here)
 
 TARGETS = ("sim", "host", "reference")
@@ -97,6 +98,7 @@ class ReplayResult:
     firmware_sha256: str = ""
     wall_s: float = 0.0
     notes: list[str] = field(default_factory=list)
+    match: dict = field(default_factory=dict)   # sim/host: the replies against the source's (hil.replay_match)
 
 
 @dataclass(frozen=True)
@@ -175,6 +177,8 @@ class _Output:
             self.rec = Recorder(Path(path), metadata=None, flush_interval_s=1.0, overwrite=overwrite, inputs=inputs)
             self.rec._guard(self.rec._writer.add_metadata, REPLAY_METADATA_NAME, session_metadata(**metadata))
         self.decoder_rx = FrameDecoder()
+        # the Foxglove channels of what the firmware says (hil.replay_scene)
+        self.scene = None if self.rec is None else replay_scene(metadata.get("source_session"), self.rec)
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         if self.rec is not None:
@@ -187,13 +191,16 @@ class _Output:
             self.rec.raw("tx", data, host_ns, link_ns)
             for m in msgs:
                 self.rec.mavlink("tx", m, max(0, link_ns))
+                self.scene is not None and self.scene.tx(m, max(0, link_ns))
 
     def rx(self, chunk, log_ns: int | None = None) -> list:
         msgs = self.decoder_rx.feed(chunk.data)
         if self.rec is not None:
             self.rec.raw("rx", chunk.data, chunk.host_ns, chunk.link_ns, chunk.cycles)
+            at = max(0, chunk.link_ns if log_ns is None else log_ns)
             for m in msgs:
-                self.rec.mavlink("rx", m, max(0, chunk.link_ns if log_ns is None else log_ns))
+                self.rec.mavlink("rx", m, at)
+                self.scene is not None and self.scene.rx(m, at)
         return msgs
 
     def step(self, payload: dict, log_ns: int) -> None:
@@ -233,6 +240,7 @@ def replay(cfg: ReplayConfig, recording=None) -> ReplayResult:
     wall0 = time.monotonic()
     result = ReplayResult(source=str(cfg.source), target=cfg.target, out=str(cfg.out) if cfg.out else None,
                           source_truncated=rec.truncated)
+    result.replies = []            # not a field: the replies themselves stay out of --json
     if rec.truncated:
         result.notes.append(f"source is truncated ({rec.damage}); replaying its {len(records)} complete tx records")
     if cfg.target == "sim":
@@ -261,14 +269,22 @@ def replay(cfg: ReplayConfig, recording=None) -> ReplayResult:
     finally:
         out.close()
     result.wall_s = time.monotonic() - wall0
+    if cfg.target != "reference":
+        from .replay_match import compare, source_replies
+
+        result.match = compare(source_replies(rec, STATUS_LINK_LOSS), result.replies,
+                               cut=cfg.until_s is not None).to_json()
     return result
 
 
 def _count_rx(msgs, result: ReplayResult) -> None:
+    replies = getattr(result, "replies", None)      # (frame_seq, torques) for the match report
     for m in msgs:
         kind = m.get_type()
         if kind == "HIL_ACTUATOR" and not m.status & STATUS_LINK_LOSS:
             result.actuators += 1
+            if replies is not None:
+                replies.append((int(m.frame_seq), tuple(float(t) for t in m.torque)))
         elif kind == "HIL_TELEMETRY":
             result.telemetry += 1
 

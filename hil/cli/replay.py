@@ -22,6 +22,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--until", type=float, default=None, metavar="SECONDS",
                    help="replay only the frames up to SECONDS of frame time")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--expect-match", action="store_true",
+                   help="sim/host: exit 1 unless every HIL_ACTUATOR reply is identical to the source's "
+                        "(the match report is printed either way)")
 
 
 def run(args) -> int:
@@ -42,6 +45,14 @@ def run(args) -> int:
               f"from {result.source} into {result.target}: {result.actuators} HIL_ACTUATOR, "
               f"{result.telemetry} HIL_TELEMETRY, {result.reference_steps} reference steps, "
               f"{result.rx_bytes} B back in {result.wall_s:.2f} s" + (f"; wrote {result.out}" if result.out else ""))
+        if result.match:
+            from ..replay_match import Match
+
+            m = result.match
+            print(Match(**{k: m[k] for k in m if k != "matched"}).sentence())
         for note in result.notes:
             print(f"note: {note}")
+    if args.expect_match and result.match.get("matched") is not True:
+        print("hil replay: the replay did not match the source (--expect-match)", file=sys.stderr)
+        return 1
     return 0
