@@ -1,4 +1,5 @@
-"""The Foxglove layout shipped with the rig, built with Foxglove's own layout types (foxglove-sdk).
+"""The Foxglove layout shipped with the rig, built with Foxglove's own layout types (foxglove-sdk), written
+as the app's exported layout data (what Layouts > Import from file reads) or in the SDK's own form.
 
 Left: a 3D panel in the world frame with the arena, the robot, the desired path, the true and
 estimated poses, the ultrasonic beams and the wheel commands. Right: plots of position and
@@ -50,14 +51,61 @@ def build_layout():
         fl.SplitItem(proportion=3, content=scene), fl.SplitItem(proportion=2, content=plots)]))
 
 
-def layout_json() -> str:
-    """The layout as the JSON file Foxglove imports (indented for people who read it)."""
-    return json.dumps(json.loads(build_layout().to_json()), indent=2) + "\n"
+#: The SDK's panel kinds as the Foxglove app names them in a layout's panel ids (Log: the legacy RosOut name).
+APP_PANEL_TYPES = {"ThreeDee": "3D", "Plot": "Plot", "Log": "RosOut"}
+TITLE_KEY = "foxglovePanelTitle"          # where the app keeps a panel's title in its config
+
+
+def layout_data(sdk: dict) -> dict:
+    """The SDK's layout (``version`` + ``content``) as the app's exported layout data (LayoutData of
+    Foxglove's studio-base: ``configById``, the ``layout`` mosaic tree, ``globalVariables``, ``userNodes``,
+    ``playbackConfig``), what Layouts > Import from file reads."""
+    config_by_id: dict[str, dict] = {}
+
+    def panel(content: dict) -> str:
+        kind = APP_PANEL_TYPES[content["panelType"]]
+        pid = f"{kind}!hil{len(config_by_id) + 1}"
+        cfg = dict(content.get("config") or {})
+        if kind == "Plot":
+            cfg["paths"] = [{**path, "enabled": True} for path in cfg.get("paths", [])]
+            cfg.setdefault("xAxisVal", "timestamp")
+        elif kind == "RosOut":
+            cfg = {"searchTerms": [], "minLogLevel": 1, **cfg}
+        if content.get("title"):
+            cfg[TITLE_KEY] = content["title"]
+        config_by_id[pid] = cfg
+        return pid
+
+    def node(content: dict):
+        if content["type"] == "panel":
+            return panel(content)
+        return split(content["direction"], content["items"])
+
+    def split(direction: str, items: list):
+        if len(items) == 1:
+            return node(items[0]["content"])
+        total = sum(float(i.get("proportion", 1)) for i in items)
+        first = float(items[0].get("proportion", 1))
+        return {"direction": direction, "first": node(items[0]["content"]),
+                "second": split(direction, items[1:]), "splitPercentage": round(100.0 * first / total, 4)}
+
+    tree = node(sdk["content"])
+    return {"configById": config_by_id, "layout": tree, "globalVariables": {}, "userNodes": {},
+            "playbackConfig": {"speed": 1.0}}
+
+
+def layout_json(fmt: str = "app") -> str:
+    """The layout as the JSON file Foxglove imports (``app``: Layouts > Import from file; ``sdk``: the SDK's
+    own notebook form), indented for people who read it."""
+    sdk = json.loads(build_layout().to_json())
+    return json.dumps(layout_data(sdk) if fmt == "app" else sdk, indent=2) + "\n"
 
 
 def layout_topics(layout: dict) -> set[str]:
     """Every topic a layout's panels name (3D topics, plot and log paths)."""
     found: set[str] = set()
+    if "configById" in layout:                 # the app's layout data: every panel's config by its id
+        layout = {"content": [{"type": "panel", "config": cfg} for cfg in layout["configById"].values()]}
 
     def walk(node):
         if isinstance(node, dict):
@@ -77,4 +125,4 @@ def layout_topics(layout: dict) -> set[str]:
     return found
 
 
-__all__ = ["build_layout", "layout_json", "layout_topics", "TF"]
+__all__ = ["APP_PANEL_TYPES", "build_layout", "layout_data", "layout_json", "layout_topics", "TF"]
