@@ -36,7 +36,7 @@ vboard: setup
 	@$(MAKE) --no-print-directory -C tools/virtual_mega BUILD=$(BUILD)
 
 dialect: setup
-	@$(PY) -m hil.dialect --generate >/dev/null
+	@$(PY) -m hil.dialect --generate --install >/dev/null
 
 demo: build
 	@mkdir -p recordings

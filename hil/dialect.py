@@ -122,6 +122,41 @@ def enable_mavutil() -> str:
     return DIALECT_NAME
 
 
+def installed_path() -> Path:
+    """Where pymavlink's own tools (mavutil's dialect=, mavlogdump, MAVProxy) look the dialect up by name."""
+    import pymavlink.dialects.v20 as v20
+
+    return Path(v20.__path__[0]) / f"{DIALECT_NAME}.py"
+
+
+def install() -> tuple[Path, bool]:
+    """Put the generated module where pymavlink looks dialects up (this interpreter's pymavlink), so
+    ``--dialect mecanum_hil`` works in MAVProxy, mavlogdump and MAVExplorer; (path, whether it changed).
+    Idempotent; rerun after the XML changes (``make build`` does) or pymavlink is reinstalled."""
+    module = generate()
+    target = installed_path()
+    data = module.read_bytes()
+    if target.exists() and target.read_bytes() == data:
+        return target, False
+    tmp = target.with_name(f".{target.name}.{os.getpid()}")
+    try:
+        tmp.write_bytes(data)
+        tmp.replace(target)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise DialectError(f"cannot write {target} ({exc.strerror}): pymavlink's folder is not writable; "
+                           "install into a virtual environment you own (make build does it for .venv)") from None
+    return target, True
+
+
+def install_state() -> str:
+    """'current', 'stale' (an older dialect) or 'missing', for the pymavlink of this interpreter."""
+    target = installed_path()
+    if not target.exists():
+        return "missing"
+    return "current" if target.read_bytes() == generate().read_bytes() else "stale"
+
+
 def codec(src_system: int = 255, src_component: int = 190):
     """A fresh MAVLink encoder/decoder object of the dialect (one per link side)."""
     mod = load()
@@ -136,7 +171,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--generate", action="store_true", help="(re)generate the module if stale")
     parser.add_argument("--stage", type=Path, metavar="DIR", help="copy the XML and its includes to DIR, print the path")
     parser.add_argument("--hash", action="store_true", help="print the dialect hash only (0x........)")
+    parser.add_argument("--install", action="store_true",
+                        help="also put the module where pymavlink's tools look dialects up (hil dialect --install)")
     args = parser.parse_args(argv)
+    if args.install:
+        target, changed = install()
+        print(f"{DIALECT_NAME} {'installed' if changed else 'already current'}: {target}")
+        return 0
     if args.stage:
         print(stage(args.stage))
         return 0

@@ -34,6 +34,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("hil.cli.bench", "measure speed, cost and headroom"),
     "golden": ("hil.cli.golden", "regenerate the golden recordings"),
     "campaign": ("hil.cli.campaign", "run grids of runs in parallel (local or Dask) and report their statistics"),
+    "export": ("hil.cli.export", "a recording's MAVLink traffic as a MAVProxy .tlog, and each direction's raw bytes"),
     "layout": ("hil.cli.layout", "write the Foxglove layout for recordings and the live view"),
     "dialect": ("hil.cli.dialect", "where the generated MAVLink dialect lives, and how mavutil/MAVProxy use it"),
 }
@@ -69,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
 # Options naming a file the command reads or writes: a FIFO or device there would block the
 # command (or feed it forever), so those are refused before anything runs.
 FILE_OPTIONS = ("file", "src", "dst", "firmware", "host_binary", "signing_key", "baseline", "tolerances",
-                "record", "out", "junit", "keep_replay")
+                "record", "out", "junit", "keep_replay", "tlog", "raw_tx", "raw_rx")
 BROKEN_PIPE_EXIT = 128 + 13   # what a shell reports for a program ended by SIGPIPE
 
 
