@@ -6,7 +6,7 @@
 
 Choose the target with ``pytest --hil-target sim|host|/dev/ttyACM0`` (or the
 HIL_TARGET environment variable); the default is ``sim``. Every session is
-recorded to the test's tmp_path, and the path is in ``result.record``.
+recorded to the test's tmp_path, and its path (a ``pathlib.Path``) is ``result.record``.
 ``result.ok`` is the session verdict (``result.failure`` names the failed criterion);
 pass ``verdict=hil.session.VerdictCriteria(...)`` to relax it for a faulted session.
 """

@@ -44,7 +44,8 @@ def write_results(rows: Iterable[dict], path: Path, spec_text: str = "") -> None
             import pyarrow as pa
             import pyarrow.parquet as pq
 
-            table = _table(pa, [{c: row.get(c) for c in cols} for row in rows], cols)
+            # a value a run does not have is NULL, not an empty string (as the CSV reader reads an empty cell)
+            table = _table(pa, [{c: (None if row.get(c) == "" else row.get(c)) for c in cols} for row in rows], cols)
             table = table.replace_schema_metadata({SPEC_KEY: spec_text.encode()})
             pq.write_table(table, tmp)
         os.replace(tmp, path)

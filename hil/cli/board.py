@@ -82,11 +82,11 @@ def run_ports(args) -> int:
         print("no USB serial ports found (plug the board in, or start one with 'hil board virtual'; "
               "'hil ports --all' lists the others)")
         return 0
-    print(f"{'device':<16} {'vid:pid':<10} {'board':<34} description")
+    print(f"  {'device':<15} {'vid:pid':<10} {'board':<34} description")
     for p in ports:
         mark = {"mega": "*", "clone": "?", "virtual": "v"}.get(p["kind"], " ")
         vp = f"{p['vid']}:{p['pid']}" if p["vid"] else "-"
-        print(f"{mark}{p['device']:<15} {vp:<10} {p['board'] or '-':<34} {p['description']}")
+        print(f"{mark} {p['device']:<15} {vp:<10} {p['board'] or '-':<34} {p['description']}")
     print("* genuine Arduino Mega, ? likely clone, v virtual Mega (hil board virtual)")
     return 0
 

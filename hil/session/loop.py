@@ -44,6 +44,7 @@ class ControlLoop:
         realtime = cfg.is_realtime
         now = port.now_ns()
         self.t0_ns = (now // 1_000_000 + 1) * 1_000_000   # control starts on the next whole ms
+        port.loop_telemetry_from = len(port.telemetry)    # what came before (the answer to HIL_RESET) is not a step's
         post, hand_over = self.worker.post, self.worker.hand_over
         if self.recorder is not None:
             post(self.recorder.event, 2, f"control starts: {cfg.scenario} {cfg.controller} at {cfg.rate_hz:g} Hz, "

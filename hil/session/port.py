@@ -29,6 +29,7 @@ class FirmwarePort:
         self.identity: FirmwareIdentity | None = None
         self.boot_count: int | None = None
         self.telemetry: list = []
+        self.loop_telemetry_from = 0       # index of the first HIL_TELEMETRY of the control loop (set by it)
         self.heard_ns = -1                 # link time anything last came from the firmware
         self._pending: list = []           # decoded messages not consumed yet, with their link time
         self.on_decoded = None             # f(chunk, msgs) for each chunk taken in (the tap, sharing the decoding)

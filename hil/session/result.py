@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 from ..summary import link_figures, telemetry_freshness, timing_figures
 from .estimate import estimate_figures
@@ -33,7 +34,7 @@ class SessionResult:
     timing: dict
     reference: dict                      # the float64 twin's agreement with the firmware
     events: list[str]
-    record: str | None
+    record: Path | None                  # the recording written (None: not recorded)
     wall_s: float
     ok: bool = True
     verdict: dict = field(default_factory=dict)   # Verdict.to_json(): every criterion, measured and limit
@@ -44,7 +45,8 @@ class SessionResult:
         out: dict = {}
         for part in (self.metrics, self.link, self.timing, self.reference):
             out.update(part)
-        out.update(wall_s=self.wall_s, record=self.record, target=self.config["target"],
+        out.update(wall_s=self.wall_s, record=str(self.record) if self.record is not None else None,
+                   target=self.config["target"],
                    scenario=self.config["scenario"], controller=self.config["controller"],
                    profile=self.config.get("profile", "paper"),
                    firmware_version=self.identity.get("version"), board=self.identity.get("board"),
@@ -73,7 +75,7 @@ def build_result(cfg, *, world, port, steps, agreement, faults, telem_div: int, 
                         sim_s if not cfg.is_realtime else wall_s, cfg.baud, sim=cfg.kind == "sim")
     timing = timing_figures(steps, port.telemetry, port.identity.cycle_hz if port.identity else 0, cfg.rate_hz)
     timing["rtf"] = sim_s / wall_s if wall_s > 0 else 0.0
-    link.update(telemetry_freshness(port.telemetry, world.time_s, len(steps), telem_div))
+    link.update(telemetry_freshness(port.telemetry[port.loop_telemetry_from:], world.time_s, len(steps), telem_div))
     if faults is not None:
         link.update(faults.figures())
     answered = sum(s.answered for s in steps)
@@ -85,5 +87,6 @@ def build_result(cfg, *, world, port, steps, agreement, faults, telem_div: int, 
     timing["replies"] = answered
     record = str(cfg.record) if cfg.record else None
     return SessionResult(config={**asdict(cfg), "record": record}, identity=ident, metrics=metrics, link=link,
-                         timing=timing, reference=agreement.figures(), events=events, record=record,
+                         timing=timing, reference=agreement.figures(), events=events,
+                         record=Path(cfg.record) if cfg.record else None,
                          wall_s=wall_s, ok=verdict.passed, verdict=verdict.to_json(), failure=verdict.reason())

@@ -76,7 +76,7 @@ def test_hil_ports_lists_the_running_board_as_virtual(make_board):
     rows = [p for p in json.loads(r.stdout) if p["kind"] == "virtual"]
     assert [p["device"] for p in rows] == [board.port] and rows[0]["link"] == board.device
     table = hil("ports").stdout
-    assert f"v{board.port}" in table and "Arduino Mega 2560 (virtual)" in table
+    assert f"v {board.port} " in table and "Arduino Mega 2560 (virtual)" in table    # the mark apart from the device
     board.stop()
     assert not [p for p in json.loads(hil("ports", "--json").stdout) if p["kind"] == "virtual"]
 

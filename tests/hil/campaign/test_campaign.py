@@ -261,7 +261,9 @@ def test_profile_axis_runs_robot_runs_one_at_a_time_and_says_so(tmp_path):
     assert len(rows) == 8 and all(r["status"] == "ok" for r in rows)
     assert {(r["profile"], r["loop"]) for r in rows} == {("paper", "batch"), ("robot", "per_run")}
     assert {r["profile_sha256"] for r in rows if r["profile"] == "robot"} == {sha256_file(ROBOT_TOML)}
-    assert {r["profile_sha256"] for r in rows if r["profile"] == "paper"} == {""}
+    assert {r["profile_sha256"] for r in rows if r["profile"] == "paper"} == {None}     # NULL in Parquet, was ""
+    table = pq.read_table(tmp_path / "p.parquet")
+    assert table.column("profile_sha256").null_count == 4 and table.column("firmware").null_count == 8
     cp = ControllerParams.from_toml()
     for prof in ("paper", "robot"):
         r = next(x for x in rows if x["profile"] == prof and x["controller"] == "ah2" and x["seed"] == 1)

@@ -11,7 +11,10 @@ def test_user_hil_test_runs_against_sim(pytester, avr_elf, bridge_binary):
             result = hil_session(scenario="rect", controller="ah2", duration_s=1.0)
             assert result.ok and result.timing["steps"] == 100
             assert result.metrics["rms_position_error_m"] < 0.05
-            assert result.record.endswith(".mcap")
+            from pathlib import Path
+
+            assert isinstance(result.record, Path) and result.record.suffix == ".mcap"   # was a str
+            assert result.record.exists()
         """
     )
     # the plugin is registered by the installed distribution (entry point pytest11)
