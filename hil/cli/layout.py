@@ -13,7 +13,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--format", choices=("app", "sdk"), default="app",
                    help="app: the layout data Foxglove's Layouts > Import from file reads (configById, layout, "
                         "globalVariables, userNodes, playbackConfig; default); sdk: foxglove-sdk's layout "
-                        "(version + content) for the SDK's notebook and app-URL helpers")
+                        "(version + content), which the import dialog does not read")
 
 
 def run(args) -> int:
