@@ -150,6 +150,7 @@ class LiveServer:
                         spec = None
                 if spec is not None:
                     batch.append((spec, data, log_ns))
+                    self._advertised.add(spec.topic)     # advertised with this batch: queued only if watched
                 if len(batch) >= 256:
                     break
                 try:
