@@ -81,13 +81,9 @@ class Session:
             from ..record import Recorder
 
             Path(cfg.record).parent.mkdir(parents=True, exist_ok=True)
-            meta = session_metadata(cfg)
-            self.recorder = Recorder(Path(cfg.record), metadata=meta, flush_interval_s=1.0,
+            self.recorder = Recorder(Path(cfg.record), metadata=session_metadata(cfg), flush_interval_s=1.0,
                                      overwrite=cfg.overwrite,
                                      inputs=(cfg.elf or DEFAULT_ELF, cfg.host_binary or DEFAULT_HOST, cfg.signing_key))
-            # the date where Foxglove's log panel shows it (log times are session time, from 0)
-            self.recorder.event(2, f"session started {meta['started_utc']} (UTC); log times count session "
-                                   "time from 0", 0)
         scene = self._open_watchers()
         self.loop.recorder = self._tee if self.live is not None else self.recorder
         if self.pin_core and cfg.kind == "sim":   # before the bridge starts: it inherits the core

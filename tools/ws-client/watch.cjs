@@ -40,8 +40,11 @@ function done(reason, code = 0) {
   if (finished) return;
   finished = true;
   out({ event: "done", reason });
+  process.exitCode = code;
   client.close();
-  setTimeout(() => process.exit(code), 50);
+  // node exits once stdout is flushed and the socket closed (process.exit could cut a long line short);
+  // the unref'd timer only ends a process something else still holds
+  setTimeout(() => process.exit(code), 10000).unref();
 }
 
 const timer = setTimeout(() => done("timeout", 1), timeoutS * 1000);

@@ -1,6 +1,6 @@
 """Issue 32 item 4: a recording says when its session ran: the wall-clock start (UTC) in the hil.session
-metadata, in ``hil info`` (table and --json) and as the first /events entry, which Foxglove's log panel
-shows; log times stay session time from 0 (replay and check run on them)."""
+metadata and in ``hil info`` (table and --json); log times stay session time from 0 (replay and check
+run on them, and two runs of one session record the same messages)."""
 
 from __future__ import annotations
 
@@ -32,8 +32,8 @@ def test_a_recording_carries_the_wall_clock_start_of_its_session(tmp_path, avr_e
     j = subprocess.run([sys.executable, "-m", "hil", "info", str(rec), "--json"], cwd=ROOT, capture_output=True,
                        text=True)
     assert json.loads(j.stdout)["started_utc"] == meta["started_utc"]
-    first = next(iter(open_recording(rec).iter_messages(["/events"])))
-    assert first[1] == 0 and meta["started_utc"] in first[3]["message"]
+    # the messages stay a function of the session alone: two runs differ in their metadata, not in /events
+    assert not any("started" in m["message"] for _, _, _, m in open_recording(rec).iter_messages(["/events"]))
 
 
 def _utc_epoch(naive_utc: datetime) -> float:
