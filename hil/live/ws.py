@@ -121,15 +121,15 @@ class WsServer:
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, self.cfg.send_buffer)
         peer = ws.remote_address
         v = _Viewer(ws, ViewerStats(f"{peer[0]}:{peer[1]}" if peer else "?"), self.cfg.backlog)
+        # serverInfo and the channels so far first, then everything after them, in order (no await between)
+        v.outbox.append(json.dumps({"op": "serverInfo", "name": "mecanum-hil", "capabilities": [],
+                                    "supportedEncodings": [], "metadata": {}, "sessionId": self.owner.session_id}))
+        if self.channels:
+            v.outbox.append(json.dumps({"op": "advertise", "channels": [_advert(c) for c in self.channels.values()]}))
         self.viewers.append(v)
         self.owner.viewer_stats.append(v.stats)
         sender = asyncio.ensure_future(self._send_loop(v))
         try:
-            await ws.send(json.dumps({"op": "serverInfo", "name": "mecanum-hil", "capabilities": [],
-                                      "supportedEncodings": [], "metadata": {}, "sessionId": self.owner.session_id}))
-            if self.channels:
-                await ws.send(json.dumps({"op": "advertise",
-                                          "channels": [_advert(c) for c in self.channels.values()]}))
             async for text in ws:
                 if isinstance(text, str):
                     self._on_client_message(v, text)
