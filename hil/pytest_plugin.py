@@ -8,7 +8,7 @@ Choose the target with ``pytest --hil-target sim|host|/dev/ttyACM0`` (or the
 HIL_TARGET environment variable); the default is ``sim``. With labgrid's plugin
 (the [farm] extra), ``pytest --lg-env env.yaml`` takes the port from the labgrid
 target instead (a RemotePlace is acquired for the run and released after). Every session is
-recorded to the test's tmp_path, and the path is in ``result.record``. A field not given takes
+recorded to the test's tmp_path, and its path (a ``pathlib.Path``) is ``result.record``. A field not given takes
 hil.settings' default, the same as ``hil run``'s (docs/settings.md).
 ``result.ok`` is the session verdict (``result.failure`` names the failed criterion);
 pass ``verdict=hil.session.VerdictCriteria(...)`` to relax it for a faulted session.
