@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import struct
 
-from .errors import ConfigError
-from .link import pins as P
-from .record.pins import PINS_IN, PINS_OUT, RECORD
+from ..errors import ConfigError
+from ..link import pins as P
+from ..record.pins import PINS_IN, PINS_OUT, RECORD
 
 
 class PinReplay:

@@ -8,10 +8,10 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from .protocol import FrameDecoder
-from .replay import (STATUS_LINK_LOSS, FirmwareCrashed, ReplayConfig, ReplayResult, TxRecord, _count_rx, _count_tx,
+from ..protocol import FrameDecoder
+from .core import (STATUS_LINK_LOSS, FirmwareCrashed, ReplayConfig, ReplayResult, TxRecord, _count_rx, _count_tx,
                      _Output, last_rx_ns)
-from .params import DEFAULT_BAUD
+from ..params import DEFAULT_BAUD
 
 
 def _session_baud(rec, cfg: ReplayConfig) -> int:
@@ -54,11 +54,11 @@ def advance_exactly(link, cycle: int) -> list:
 def replay_sim(rec, records: list[TxRecord], all_records: list[TxRecord], cfg: ReplayConfig, elf: Path, out: _Output,
                result: ReplayResult) -> None:
     """Feed each record at its recorded cycle into ``elf`` under simavr, recording what comes back."""
-    from .link import SimavrLink
-    from .link.simavr import McuStopped
+    from ..link import SimavrLink
+    from ..link.simavr import McuStopped
 
-    from .record.pins import read_pin_records
-    from .replay_pins import PinReplay
+    from ..record.pins import read_pin_records
+    from .pins import PinReplay
 
     link = SimavrLink(elf, baud=_session_baud(rec, cfg))
     pins = PinReplay(link, read_pin_records(rec), out.rec)    # a pins-mode recording: its pin traffic too

@@ -1,11 +1,5 @@
-"""Replay a recording's rig->firmware bytes into a back-end and record what comes back.
-
-The ``/link/tx`` raw records are the input, byte-exact and in recorded order.
-Under simavr each record is injected at its recorded link_ns (emulated ns since
-power-on), so a deterministic firmware sees exactly the same byte timing; the
-host build gets them in order, waiting for the reply to each request; the
-float64 reference decodes them and runs ``plant.reference.Pipeline``.
-"""
+"""What every replay target shares: the recorded records, the config and result, the output, and the
+host and float64-reference targets (``sim`` has its own module, ``run`` picks one)."""
 
 from __future__ import annotations
 
@@ -14,12 +8,11 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import dialect
-from .errors import HilError, LinkTimeout
-from .protocol import FrameDecoder
+from ..errors import HilError, LinkTimeout
+from ..protocol import FrameDecoder
 from plant.wire import HilStatus
-from .params import DEFAULT_BAUD, F_CPU_HZ
-from .replay_pins import BOARD_RANGES_NEW, board_frame, read_board_sensors  # noqa: F401 (hil check reads them here)
+from ..params import DEFAULT_BAUD, F_CPU_HZ
+from .pins import BOARD_RANGES_NEW, board_frame
 
 TARGETS = ("sim", "host", "reference")
 TX_TOPIC = "/link/tx"
@@ -168,8 +161,8 @@ class _Output:
     def __init__(self, path: Path | None, metadata: dict[str, str], overwrite: bool = False, inputs=()):
         self.rec = None
         if path is not None:
-            from .record import Recorder
-            from .record.writer import session_metadata
+            from ..record import Recorder
+            from ..record.writer import session_metadata
 
             Path(path).parent.mkdir(parents=True, exist_ok=True)
             self.rec = Recorder(Path(path), metadata=None, flush_interval_s=1.0, overwrite=overwrite, inputs=inputs)
@@ -178,7 +171,7 @@ class _Output:
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         if self.rec is not None:
-            from .record.writer import session_metadata
+            from ..record.writer import session_metadata
 
             self.rec._guard(self.rec._writer.add_metadata, name, session_metadata(**data))
 
@@ -209,61 +202,6 @@ class _Output:
             self.rec.close()
 
 
-def _source_metadata(recording, cfg: ReplayConfig, firmware: str) -> dict[str, str]:
-    session = recording.metadata.get("hil.session", {})
-    return {"source_file": str(Path(cfg.source).resolve()), "source_sha256": _sha256(cfg.source),
-            "source_truncated": str(recording.truncated), "target": cfg.target,
-            "firmware_file": firmware, "firmware_sha256": _sha256(Path(firmware)) if firmware else "",
-            "dialect_hash": f"0x{dialect.dialect_hash():08x}",
-            "source_session": session, "rate_hz": session.get("rate_hz", "100.0"), "io": session.get("io") or "serial",
-            "baud": str(cfg.baud or session.get("baud", str(DEFAULT_BAUD))),
-            "rig_version": __import__("hil").__version__}
-
-
-def replay(cfg: ReplayConfig, recording=None) -> ReplayResult:
-    """Replay ``cfg.source`` into ``cfg.target``; records into ``cfg.out`` if given."""
-    from .record import open_recording
-
-    cfg.validate()
-    rec = recording if recording is not None else open_recording(cfg.source)
-    all_records = read_tx_records(rec)
-    records = cut_records(all_records, cfg.until_s)
-    if not records:
-        raise ReplayError(f"no rig->firmware bytes before {cfg.until_s:g} s in {cfg.source}", "give a later --until")
-    wall0 = time.monotonic()
-    result = ReplayResult(source=str(cfg.source), target=cfg.target, out=str(cfg.out) if cfg.out else None,
-                          source_truncated=rec.truncated)
-    if rec.truncated:
-        result.notes.append(f"source is truncated ({rec.damage}); replaying its {len(records)} complete tx records")
-    if cfg.target == "sim":
-        from .paths import FIRMWARE_ELF, ROBOT_ELF
-
-        pins = rec.metadata.get("hil.session", {}).get("io") == "pins"      # the robot board's build by default
-        firmware = str(Path(cfg.elf or (ROBOT_ELF if pins else FIRMWARE_ELF)))
-    elif cfg.target == "host":
-        from .paths import HOST_BINARY
-
-        firmware = str(Path(cfg.host_binary or HOST_BINARY))
-    else:
-        firmware = ""
-    result.firmware_file = firmware
-    result.firmware_sha256 = _sha256(Path(firmware)) if firmware else ""
-    out = _Output(cfg.out, _source_metadata(rec, cfg, firmware), cfg.overwrite, (cfg.source, firmware or None))
-    try:
-        if cfg.target == "reference":
-            _replay_reference(records, out, result, read_board_sensors(rec))
-        elif cfg.target == "sim":
-            from .replay_sim import replay_sim
-
-            replay_sim(rec, records, all_records, cfg, Path(firmware), out, result)
-        else:
-            _replay_host(records, cfg, Path(firmware), out, result)
-    finally:
-        out.close()
-    result.wall_s = time.monotonic() - wall0
-    return result
-
-
 def _count_rx(msgs, result: ReplayResult) -> None:
     for m in msgs:
         kind = m.get_type()
@@ -283,7 +221,7 @@ def _count_tx(data: bytes, decoder: FrameDecoder, result: ReplayResult) -> list:
 
 def _replay_host(records: list[TxRecord], cfg: ReplayConfig, binary: Path, out: _Output,
                  result: ReplayResult) -> None:
-    from .link import HostProcessLink
+    from ..link import HostProcessLink
 
     link = HostProcessLink(binary, clock="frame", baud=cfg.baud or DEFAULT_BAUD)
     tx_decoder = FrameDecoder()
