@@ -1,11 +1,12 @@
 """The compiled (numba, cache=True) inner loop of plant.batch: many closed-loop runs advanced over a batch axis.
 
 Each function transcribes one piece of the plain-Python loop (plant.world.World with plant.reference.Pipeline;
-the arena's rangers, guard and contacts are in plant.batch_arena) with the same floating-point operations in the same order, so every run's result is bit-identical
-to plant.sim.run_closed_loop (tests/plant/test_batch.py checks it). numba calls the same libm as CPython for sin,
+the arena's rangers, guard and contacts are in plant.batch_arena; the plant's dynamics are plant.paper_kernel's,
+the compiled functions World calls too) with the same floating-point operations in the same order, so every
+run's result is bit-identical to plant.sim.run_closed_loop (tests/plant/test_batch.py checks it). numba calls the same libm as CPython for sin,
 cos, tanh, fmod and pow; no fastmath, so LLVM neither reorders nor fuses the arithmetic. Where Python computes
 x ** 2 (libm pow, which is not always x * x), the kernel calls pow with an exponent read at run time so LLVM
-cannot fold it into a multiply. Long on purpose (one closed-loop step in one place, ~350 lines): splitting
+cannot fold it into a multiply. Long on purpose (one closed-loop step in one place): splitting
 it further would only scatter the one-to-one correspondence with the Python code it mirrors.
 """
 from __future__ import annotations
@@ -15,6 +16,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .paper_kernel import accel, rk4, wheels
 from .batch_arena import N_P_ARENA, N_S_ARENA, P_ARENA, count_contact, guard, remainder, set_ranges
 
 _PI = math.pi
@@ -40,98 +42,11 @@ N_S = N_S_ARENA          # S_C..S_C+7: the plant coefficients in force (Mt, ml, 
 
 
 @njit(cache=True)
-def derivs(th, vx, vy, w, t0, t1, t2, t3, C, c0):
-    """plant.dynamics.derivs with the coefficients in C[c0:c0 + 8]."""
-    return derivs_cs(math.cos(th), math.sin(th), vx, vy, w, t0, t1, t2, t3, C, c0)
-
-
-@njit(cache=True)
-def derivs_cs(c, s, vx, vy, w, t0, t1, t2, t3, C, c0):
-    """derivs given c = cos(th) and s = sin(th)."""
-    w0, w1, w2, w3, g0, g1, g2, g3 = wheels(c, s, vx, vy, w, C, c0)
-    ax, ay, aw = accel(c, s, w, t0, t1, t2, t3, g0, g1, g2, g3, C, c0)
-    return ax, ay, aw, w0, w1, w2, w3
-
-
-@njit(cache=True)
-def wheels(c, s, vx, vy, w, C, c0):
-    """derivs' first half: the wheel rates psi'_0..3 and each wheel's friction fric tanh(psi' / eps) (0 without
-    friction). They depend on L, r, fric, eps only, which no parameter variation changes: the sensor frame's
-    values serve the first RK4 stage of the period that follows."""
-    L, r, fric, eps = C[c0 + 4], C[c0 + 5], C[c0 + 6], C[c0 + 7]
-    b0 = c * vx + s * vy
-    b1 = c * vy - s * vx
-    Lw = L * w
-    ir = 1.0 / r
-    w0 = (b0 - b1 - Lw) * ir
-    w1 = (b0 + b1 + Lw) * ir
-    w2 = (b0 + b1 - Lw) * ir
-    w3 = (b0 - b1 + Lw) * ir
-    g0 = g1 = g2 = g3 = 0.0
-    if fric > 0.0:
-        ie = 1.0 / eps
-        g0 = fric * math.tanh(w0 * ie)
-        g1 = fric * math.tanh(w1 * ie)
-        g2 = fric * math.tanh(w2 * ie)
-        g3 = fric * math.tanh(w3 * ie)
-    return w0, w1, w2, w3, g0, g1, g2, g3
-
-
-@njit(cache=True)
-def accel(c, s, w, t0, t1, t2, t3, g0, g1, g2, g3, C, c0):
-    """derivs' second half: (x'', y'', theta'') from the wheel taus t and frictions g of `wheels`."""
-    Mt, ml, schur, L, fric = C[c0], C[c0 + 1], C[c0 + 3], C[c0 + 4], C[c0 + 6]
-    if fric > 0.0:
-        u0, u1, u2, u3 = t0 - g0, t1 - g1, t2 - g2, t3 - g3
-    else:
-        u0, u1, u2, u3 = t0, t1, t2, t3
-    fa = u0 + u1 + u2 + u3
-    fb = -u0 + u1 + u2 - u3
-    ww = ml * w * w
-    spc = s + c
-    cms = c - s
-    f0 = c * fa - s * fb + ww * cms
-    f1 = s * fa + c * fb + ww * spc
-    f2 = L * (-u0 + u1 - u2 + u3)
-    ga = -ml * spc
-    gb = ml * cms
-    aw = (f2 - (ga * f0 + gb * f1) / Mt) / schur
-    ax = (f0 - ga * aw) / Mt
-    ay = (f1 - gb * aw) / Mt
-    return ax, ay, aw
-
-
-@njit(cache=True)
 def rk4_period(S, i, t0, t1, t2, t3, h, n, first):
-    """plant.dynamics.rk4_period_reference on run i's state S[i, 0:10] (in place), coefficients S[i, S_C:];
+    """plant.paper_kernel.rk4 on run i's state S[i, 0:10] (in place), coefficients S[i, S_C:];
     first = (cos th, sin th, the four wheel rates and frictions) at the state the period starts from."""
-    C = S[i]
-    c0 = S_C
-    x, y, th, vx, vy, w = S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 5]
-    q0, q1, q2, q3 = S[i, 6], S[i, 7], S[i, 8], S[i, 9]
-    hh, h6 = 0.5 * h, h / 6.0
-    for sub in range(n):
-        if sub == 0:
-            c, s, p10, p11, p12, p13, g0, g1, g2, g3 = first
-            a1x, a1y, a1w = accel(c, s, w, t0, t1, t2, t3, g0, g1, g2, g3, C, c0)
-        else:
-            a1x, a1y, a1w, p10, p11, p12, p13 = derivs(th, vx, vy, w, t0, t1, t2, t3, C, c0)
-        v2x, v2y, v2w = vx + hh * a1x, vy + hh * a1y, w + hh * a1w
-        a2x, a2y, a2w, p20, p21, p22, p23 = derivs(th + hh * w, v2x, v2y, v2w, t0, t1, t2, t3, C, c0)
-        v3x, v3y, v3w = vx + hh * a2x, vy + hh * a2y, w + hh * a2w
-        a3x, a3y, a3w, p30, p31, p32, p33 = derivs(th + hh * v2w, v3x, v3y, v3w, t0, t1, t2, t3, C, c0)
-        v4x, v4y, v4w = vx + h * a3x, vy + h * a3y, w + h * a3w
-        a4x, a4y, a4w, p40, p41, p42, p43 = derivs(th + h * v3w, v4x, v4y, v4w, t0, t1, t2, t3, C, c0)
-        x += h6 * (vx + 2.0 * (v2x + v3x) + v4x)
-        y += h6 * (vy + 2.0 * (v2y + v3y) + v4y)
-        th += h6 * (w + 2.0 * (v2w + v3w) + v4w)
-        q0 += h6 * (p10 + 2.0 * (p20 + p30) + p40)
-        q1 += h6 * (p11 + 2.0 * (p21 + p31) + p41)
-        q2 += h6 * (p12 + 2.0 * (p22 + p32) + p42)
-        q3 += h6 * (p13 + 2.0 * (p23 + p33) + p43)
-        vx += h6 * (a1x + 2.0 * (a2x + a3x) + a4x)
-        vy += h6 * (a1y + 2.0 * (a2y + a3y) + a4y)
-        w += h6 * (a1w + 2.0 * (a2w + a3w) + a4w)
+    s = (S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 5], S[i, 6], S[i, 7], S[i, 8], S[i, 9])
+    x, y, th, vx, vy, w, q0, q1, q2, q3 = rk4(s, t0, t1, t2, t3, h, n, S[i], S_C, first)
     S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 5] = x, y, th, vx, vy, w
     S[i, 6], S[i, 7], S[i, 8], S[i, 9] = q0, q1, q2, q3
 

@@ -1,8 +1,8 @@
 """Equations of motion of the mecanum robot (paper eq. 1 as read in shared/notes/model.md).
 
 G(p) p'' + K(p, p') p' + X^T F f = X^T tau, with tau = wheel torques / r (N).
-The numpy functions (G, K, X, Omega, G0) are for clarity and tests; `accel` and
-`plant_coeffs` + `derivs` are the plain-float hot path used by the integrator.
+The numpy functions (G, K, X, Omega, G0) are for clarity and tests; the hot path (`derivs`, the RK4 period)
+is compiled, in one place: plant.paper_kernel; `derivs`, `accel` and `rk4_period` here call it.
 Friction sign is smoothed: sgn(psi') ~ tanh(psi' / fric_eps) (fric_eps in rad/s),
 so the right-hand side is smooth and a fixed-step RK4 can integrate it; true stiction
 (holding at zero speed) is not modelled.
@@ -14,6 +14,7 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
+from . import paper_kernel
 from .params import RobotParams
 
 # Mecanum rows (wheel order FL, FR, RL, RR) without the lever arm: J_i = [1, J1[i], J2[i] * L].
@@ -112,45 +113,17 @@ def plant_coeffs(params: RobotParams) -> PlantCoeffs:
     return PlantCoeffs(Mt, ml, Izz, Izz - 2.0 * ml * ml / Mt, params.lever, params.r, params.fric, params.fric_eps)
 
 
+def coeff_array(k: PlantCoeffs) -> np.ndarray:
+    """The 8 hot-path constants as the float array plant.paper_kernel takes (C, c0 = 0)."""
+    return np.array(k, dtype=np.float64)
+
+
 def derivs(th: float, vx: float, vy: float, w: float,
            t0: float, t1: float, t2: float, t3: float, k: PlantCoeffs):
-    """Hot path: (x'', y'', theta'', psi'_0..3) for heading th, velocity (vx, vy, w), wheel taus t0..t3 (N)."""
-    Mt, ml, Izz, schur, L, r, fric, eps = k
-    c = math.cos(th)
-    s = math.sin(th)
-    b0 = c * vx + s * vy
-    b1 = c * vy - s * vx
-    Lw = L * w
-    ir = 1.0 / r
-    w0 = (b0 - b1 - Lw) * ir
-    w1 = (b0 + b1 + Lw) * ir
-    w2 = (b0 + b1 - Lw) * ir
-    w3 = (b0 - b1 + Lw) * ir
-    tanh = math.tanh
-    if fric > 0.0:
-        ie = 1.0 / eps
-        u0 = t0 - fric * tanh(w0 * ie)
-        u1 = t1 - fric * tanh(w1 * ie)
-        u2 = t2 - fric * tanh(w2 * ie)
-        u3 = t3 - fric * tanh(w3 * ie)
-    else:
-        u0, u1, u2, u3 = t0, t1, t2, t3
-    # generalized force X^T u = R J^T u, minus K p'
-    fa = u0 + u1 + u2 + u3
-    fb = -u0 + u1 + u2 - u3
-    ww = ml * w * w
-    spc = s + c
-    cms = c - s
-    f0 = c * fa - s * fb + ww * cms
-    f1 = s * fa + c * fb + ww * spc
-    f2 = L * (-u0 + u1 - u2 + u3)
-    # closed-form solve of G a = f, G = [[Mt,0,ga],[0,Mt,gb],[ga,gb,Izz]], ga^2+gb^2 = 2 ml^2
-    ga = -ml * spc
-    gb = ml * cms
-    aw = (f2 - (ga * f0 + gb * f1) / Mt) / schur
-    ax = (f0 - ga * aw) / Mt
-    ay = (f1 - gb * aw) / Mt
-    return ax, ay, aw, w0, w1, w2, w3
+    """(x'', y'', theta'', psi'_0..3) for heading th, velocity (vx, vy, w), wheel taus t0..t3 (N):
+    plant.paper_kernel.derivs, the one compiled source."""
+    return paper_kernel.derivs(float(th), float(vx), float(vy), float(w), float(t0), float(t1), float(t2), float(t3),
+                               coeff_array(k), 0)
 
 
 def accel(p: Sequence[float], pdot: Sequence[float], tau: Sequence[float], params: RobotParams) -> tuple[float, float, float]:
@@ -167,173 +140,8 @@ def accel_numpy(p: Sequence[float], pdot: Sequence[float], tau: Sequence[float],
     return np.linalg.solve(G(p, params), rhs)
 
 
-def rk4_period_reference(s: Sequence[float], tau: Sequence[float], k: PlantCoeffs, h: float, n: int) -> tuple:
-    """n classical RK4 steps of size h on the state s = (x, y, th, vx, vy, w, psi0..3) with taus (N) held;
-    written with `derivs` calls. The readable reference of `rk4_period` (which must equal it bit for bit)."""
-    t0, t1, t2, t3 = tau
-    x, y, th, vx, vy, w, q0, q1, q2, q3 = s
-    hh, h6 = 0.5 * h, h / 6.0
-    for _ in range(n):
-        a1x, a1y, a1w, p10, p11, p12, p13 = derivs(th, vx, vy, w, t0, t1, t2, t3, k)
-        v2x, v2y, v2w = vx + hh * a1x, vy + hh * a1y, w + hh * a1w
-        a2x, a2y, a2w, p20, p21, p22, p23 = derivs(th + hh * w, v2x, v2y, v2w, t0, t1, t2, t3, k)
-        v3x, v3y, v3w = vx + hh * a2x, vy + hh * a2y, w + hh * a2w
-        a3x, a3y, a3w, p30, p31, p32, p33 = derivs(th + hh * v2w, v3x, v3y, v3w, t0, t1, t2, t3, k)
-        v4x, v4y, v4w = vx + h * a3x, vy + h * a3y, w + h * a3w
-        a4x, a4y, a4w, p40, p41, p42, p43 = derivs(th + h * v3w, v4x, v4y, v4w, t0, t1, t2, t3, k)
-        x += h6 * (vx + 2.0 * (v2x + v3x) + v4x)
-        y += h6 * (vy + 2.0 * (v2y + v3y) + v4y)
-        th += h6 * (w + 2.0 * (v2w + v3w) + v4w)
-        q0 += h6 * (p10 + 2.0 * (p20 + p30) + p40)
-        q1 += h6 * (p11 + 2.0 * (p21 + p31) + p41)
-        q2 += h6 * (p12 + 2.0 * (p22 + p32) + p42)
-        q3 += h6 * (p13 + 2.0 * (p23 + p33) + p43)
-        vx += h6 * (a1x + 2.0 * (a2x + a3x) + a4x)
-        vy += h6 * (a1y + 2.0 * (a2y + a3y) + a4y)
-        w += h6 * (a1w + 2.0 * (a2w + a3w) + a4w)
-    return (x, y, th, vx, vy, w, q0, q1, q2, q3)
-
-
 def rk4_period(s: Sequence[float], tau: Sequence[float], k: PlantCoeffs, h: float, n: int) -> tuple:
-    """Hot path: `rk4_period_reference` with `derivs` inlined in each of the four stages (no calls, no
-    tuples), the same floating-point operations in the same order, so the result is identical bit for bit."""
-    if not k.fric > 0.0:
-        return rk4_period_reference(s, tau, k, h, n)
-    t0, t1, t2, t3 = tau
-    Mt, ml, _Izz, schur, L, r, fric, eps = k
-    ir = 1.0 / r
-    ie = 1.0 / eps
-    nml = -ml
-    cos, sin, tanh = math.cos, math.sin, math.tanh
-    x, y, th, vx, vy, w, q0, q1, q2, q3 = s
-    hh, h6 = 0.5 * h, h / 6.0
-    for _ in range(n):
-        # stage 1 at (th, vx, vy, w)
-        c = cos(th)
-        sn = sin(th)
-        b0 = c * vx + sn * vy
-        b1 = c * vy - sn * vx
-        Lw = L * w
-        d, e = b0 - b1, b0 + b1
-        p10 = (d - Lw) * ir
-        p11 = (e + Lw) * ir
-        p12 = (e - Lw) * ir
-        p13 = (d + Lw) * ir
-        u0 = t0 - fric * tanh(p10 * ie)
-        u1 = t1 - fric * tanh(p11 * ie)
-        u2 = t2 - fric * tanh(p12 * ie)
-        u3 = t3 - fric * tanh(p13 * ie)
-        fa = u0 + u1 + u2 + u3
-        m = -u0 + u1
-        fb = m + u2 - u3
-        ww = ml * w * w
-        spc = sn + c
-        cms = c - sn
-        f0 = c * fa - sn * fb + ww * cms
-        f1 = sn * fa + c * fb + ww * spc
-        ga = nml * spc
-        gb = ml * cms
-        a1w = (L * (m - u2 + u3) - (ga * f0 + gb * f1) / Mt) / schur
-        a1x = (f0 - ga * a1w) / Mt
-        a1y = (f1 - gb * a1w) / Mt
-        # stage 2
-        v2x, v2y, v2w = vx + hh * a1x, vy + hh * a1y, w + hh * a1w
-        tt = th + hh * w
-        c = cos(tt)
-        sn = sin(tt)
-        b0 = c * v2x + sn * v2y
-        b1 = c * v2y - sn * v2x
-        Lw = L * v2w
-        d, e = b0 - b1, b0 + b1
-        p20 = (d - Lw) * ir
-        p21 = (e + Lw) * ir
-        p22 = (e - Lw) * ir
-        p23 = (d + Lw) * ir
-        u0 = t0 - fric * tanh(p20 * ie)
-        u1 = t1 - fric * tanh(p21 * ie)
-        u2 = t2 - fric * tanh(p22 * ie)
-        u3 = t3 - fric * tanh(p23 * ie)
-        fa = u0 + u1 + u2 + u3
-        m = -u0 + u1
-        fb = m + u2 - u3
-        ww = ml * v2w * v2w
-        spc = sn + c
-        cms = c - sn
-        f0 = c * fa - sn * fb + ww * cms
-        f1 = sn * fa + c * fb + ww * spc
-        ga = nml * spc
-        gb = ml * cms
-        a2w = (L * (m - u2 + u3) - (ga * f0 + gb * f1) / Mt) / schur
-        a2x = (f0 - ga * a2w) / Mt
-        a2y = (f1 - gb * a2w) / Mt
-        # stage 3
-        v3x, v3y, v3w = vx + hh * a2x, vy + hh * a2y, w + hh * a2w
-        tt = th + hh * v2w
-        c = cos(tt)
-        sn = sin(tt)
-        b0 = c * v3x + sn * v3y
-        b1 = c * v3y - sn * v3x
-        Lw = L * v3w
-        d, e = b0 - b1, b0 + b1
-        p30 = (d - Lw) * ir
-        p31 = (e + Lw) * ir
-        p32 = (e - Lw) * ir
-        p33 = (d + Lw) * ir
-        u0 = t0 - fric * tanh(p30 * ie)
-        u1 = t1 - fric * tanh(p31 * ie)
-        u2 = t2 - fric * tanh(p32 * ie)
-        u3 = t3 - fric * tanh(p33 * ie)
-        fa = u0 + u1 + u2 + u3
-        m = -u0 + u1
-        fb = m + u2 - u3
-        ww = ml * v3w * v3w
-        spc = sn + c
-        cms = c - sn
-        f0 = c * fa - sn * fb + ww * cms
-        f1 = sn * fa + c * fb + ww * spc
-        ga = nml * spc
-        gb = ml * cms
-        a3w = (L * (m - u2 + u3) - (ga * f0 + gb * f1) / Mt) / schur
-        a3x = (f0 - ga * a3w) / Mt
-        a3y = (f1 - gb * a3w) / Mt
-        # stage 4
-        v4x, v4y, v4w = vx + h * a3x, vy + h * a3y, w + h * a3w
-        tt = th + h * v3w
-        c = cos(tt)
-        sn = sin(tt)
-        b0 = c * v4x + sn * v4y
-        b1 = c * v4y - sn * v4x
-        Lw = L * v4w
-        d, e = b0 - b1, b0 + b1
-        p40 = (d - Lw) * ir
-        p41 = (e + Lw) * ir
-        p42 = (e - Lw) * ir
-        p43 = (d + Lw) * ir
-        u0 = t0 - fric * tanh(p40 * ie)
-        u1 = t1 - fric * tanh(p41 * ie)
-        u2 = t2 - fric * tanh(p42 * ie)
-        u3 = t3 - fric * tanh(p43 * ie)
-        fa = u0 + u1 + u2 + u3
-        m = -u0 + u1
-        fb = m + u2 - u3
-        ww = ml * v4w * v4w
-        spc = sn + c
-        cms = c - sn
-        f0 = c * fa - sn * fb + ww * cms
-        f1 = sn * fa + c * fb + ww * spc
-        ga = nml * spc
-        gb = ml * cms
-        a4w = (L * (m - u2 + u3) - (ga * f0 + gb * f1) / Mt) / schur
-        a4x = (f0 - ga * a4w) / Mt
-        a4y = (f1 - gb * a4w) / Mt
-        x += h6 * (vx + 2.0 * (v2x + v3x) + v4x)
-        y += h6 * (vy + 2.0 * (v2y + v3y) + v4y)
-        th += h6 * (w + 2.0 * (v2w + v3w) + v4w)
-        q0 += h6 * (p10 + 2.0 * (p20 + p30) + p40)
-        q1 += h6 * (p11 + 2.0 * (p21 + p31) + p41)
-        q2 += h6 * (p12 + 2.0 * (p22 + p32) + p42)
-        q3 += h6 * (p13 + 2.0 * (p23 + p33) + p43)
-        vx += h6 * (a1x + 2.0 * (a2x + a3x) + a4x)
-        vy += h6 * (a1y + 2.0 * (a2y + a3y) + a4y)
-        w += h6 * (a1w + 2.0 * (a2w + a3w) + a4w)
-    return (x, y, th, vx, vy, w, q0, q1, q2, q3)
+    """n classical RK4 steps of size h on the state s = (x, y, th, vx, vy, w, psi0..3) with taus (N) held:
+    plant.paper_kernel.period, the one compiled source (plant.world calls it with its own arrays)."""
+    t0, t1, t2, t3 = (float(v) for v in tau)
+    return paper_kernel.period(tuple(float(v) for v in s), t0, t1, t2, t3, float(h), int(n), coeff_array(k))

@@ -14,7 +14,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Optional, Sequence
 
-from .dynamics import derivs, plant_coeffs, rk4_period
+from . import paper_kernel
+from .dynamics import coeff_array, plant_coeffs
 from .errors import ConfigError
 from .params import HilConstants, RobotParams, param_table
 from .profiles import PROFILES, profile as profile_models
@@ -127,12 +128,13 @@ class World:
     def reset(self) -> None:
         """Back to t = 0 at the start pose, at rest; new sensor realisation from the seed; metrics cleared."""
         x, y, th = self.trajectory.start_pose
-        self._s = (x, y, th, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        self._s = (float(x), float(y), float(th), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)   # float64s, as the kernel takes them
         self._k = 0
         self._poses = [(x, y, th)]        # the true pose at each control instant k (pose_at)
         self._torque = (0.0, 0.0, 0.0, 0.0)
         self._params = self.uncertainty.true_params(0.0)
         self._coeffs = plant_coeffs(self._params)
+        self._C = coeff_array(self._coeffs)         # the same, as plant.paper_kernel takes them
         self._sensors = SensorSuite(self.sensor_config, self.constants, self.config.cpr, self.config.control_rate_hz)
         self._next_ping_k = 0
         self._ping_every = self.config.control_rate_hz / self.sensor_config.ping_rate_hz
@@ -191,7 +193,8 @@ class World:
         r = k.r
         T = self._torque
         th, w = s[2], s[5]
-        ax, ay, _aw, _w0, _w1, _w2, _w3 = derivs(th, s[3], s[4], w, T[0] / r, T[1] / r, T[2] / r, T[3] / r, k)
+        ax, ay, _aw, _w0, _w1, _w2, _w3 = paper_kernel.derivs(th, s[3], s[4], w, T[0] / r, T[1] / r, T[2] / r, T[3] / r,
+                                                              self._C, 0)
         sensors = self._sensors
         acc, gyro, heading = sensors.imu((ax, ay), th, w)
         frame = {"time_us": int(round(self._k * self.dt * 1e6)) & 0xFFFFFFFF, "desired_pos": pr, "desired_vel": vr,
@@ -241,10 +244,11 @@ class World:
         if self._time_varying:
             self._params = self.uncertainty.true_params(self._k * dt)
             self._coeffs = plant_coeffs(self._params)
-        k = self._coeffs
-        ir = 1.0 / k.r
+            self._C = coeff_array(self._coeffs)
+        ir = 1.0 / self._coeffs.r
         n_sub = self.n_sub
-        self._account(rk4_period(self._s, (T0 * ir, T1 * ir, T2 * ir, T3 * ir), k, dt / n_sub, n_sub), T0, T1, T2, T3)
+        self._account(paper_kernel.period(self._s, T0 * ir, T1 * ir, T2 * ir, T3 * ir, dt / n_sub, n_sub, self._C),
+                      T0, T1, T2, T3)
 
     def advance_duty(self, duty4: Sequence[float]) -> None:
         """Integrate one control period with four signed PWM duties in [-1, 1] held (robot profile only)."""
@@ -314,7 +318,7 @@ class World:
     def truth(self) -> dict:
         """True state: t, pose, vel, true params (dict) and wheel rates (rad/s)."""
         s, p = self._s, self._params
-        _, _, _, w0, w1, w2, w3 = derivs(s[2], s[3], s[4], s[5], 0.0, 0.0, 0.0, 0.0, self._coeffs)
+        _, _, _, w0, w1, w2, w3 = paper_kernel.derivs(s[2], s[3], s[4], s[5], 0.0, 0.0, 0.0, 0.0, self._C, 0)
         out = {"t": self.time_s, "pose": tuple(s[0:3]), "vel": tuple(s[3:6]), "wheel_angles": tuple(s[6:10]),
                "params": {"m_p": p.m_p, "l": p.l, "I_p": p.I_p, "lambda": p.lam, "fric": p.fric},
                "wheel_rates": (w0, w1, w2, w3)}

@@ -55,13 +55,14 @@ def run_all() -> dict:
     return out
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def main(argv=None, run=None, doc=__doc__) -> int:
+    """--write JSON: the digests of run() (default run_all) into JSON; --check JSON: exit 1 if any differs."""
+    p = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--write", metavar="JSON")
     g.add_argument("--check", metavar="JSON")
     args = p.parse_args(argv)
-    got = run_all()
+    got = (run or run_all)()
     if args.write:
         with open(args.write, "w") as f:
             json.dump(got, f, indent=1)

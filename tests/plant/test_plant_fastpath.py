@@ -1,8 +1,10 @@
-"""The hot-path rewrites equal the plain formulas bit for bit: inlined RK4, cached trajectory lookup,
+"""The hot-path rewrites equal the plain formulas bit for bit: the compiled RK4 period (plant.paper_kernel)
+against RK4 stages written here from its derivs, cached trajectory lookup,
 inlined IMU/encoder encoding, the controller's inlined errors/regressor, and step() vs step_torque()."""
 import math
 import random
 
+import numpy as np
 import pytest
 
 from plant import dynamics as dyn
@@ -14,7 +16,25 @@ from plant.sensors import SensorConfig, SensorSuite, encode_imu, encoder_ticks, 
 CP = ControllerParams.from_toml()
 
 
-def test_inlined_rk4_equals_the_derivs_reference_bit_for_bit():
+def rk4_of_derivs(s, tau, k, h, n) -> tuple:
+    """n classical RK4 steps in vector form on q = (pose, velocity, wheel angles), q' = (velocity, derivs):
+    the oracle of the compiled period (elementwise float64, the same operations in the same order)."""
+    def rate(q):
+        a = dyn.derivs(q[2], q[3], q[4], q[5], *tau, k)
+        return np.array((q[3], q[4], q[5], *a))
+
+    q = np.array(s, dtype=float)
+    hh, h6 = 0.5 * h, h / 6.0
+    for _ in range(n):
+        k1 = rate(q)
+        k2 = rate(q + hh * k1)
+        k3 = rate(q + hh * k2)
+        k4 = rate(q + h * k3)
+        q = q + h6 * (k1 + 2.0 * (k2 + k3) + k4)
+    return tuple(float(v) for v in q)
+
+
+def test_compiled_rk4_equals_rk4_stages_of_derivs_bit_for_bit():
     rnd = random.Random(3)
     for prm in (RobotParams(), RobotParams(m_p=3.72, l=0.024, I_p=0.04)):
         k = dyn.plant_coeffs(prm)
@@ -23,14 +43,14 @@ def test_inlined_rk4_equals_the_derivs_reference_bit_for_bit():
                  + [rnd.uniform(-100, 100) for _ in range(4)])
             tau = [rnd.uniform(-30, 30) for _ in range(4)]
             n = rnd.choice((1, 2, 3))
-            assert dyn.rk4_period(s, tau, k, 0.01 / n, n) == dyn.rk4_period_reference(s, tau, k, 0.01 / n, n)
+            assert dyn.rk4_period(s, tau, k, 0.01 / n, n) == rk4_of_derivs(s, tau, k, 0.01 / n, n)
 
 
-def test_rk4_without_friction_falls_back_to_the_reference():
+def test_rk4_without_friction_equals_the_stages_of_derivs():
     k = dyn.plant_coeffs(RobotParams(fric=0.0))
     s, tau = (0.1, 0.2, 0.3, 0.4, -0.2, 0.5, 1.0, 2.0, 3.0, 4.0), (1.0, -2.0, 0.5, 0.0)
     out = dyn.rk4_period(s, tau, k, 0.005, 2)
-    assert out == dyn.rk4_period_reference(s, tau, k, 0.005, 2) and out != s
+    assert out == rk4_of_derivs(s, tau, k, 0.005, 2) and out != s
 
 
 def _bisect_sample(traj, t):
