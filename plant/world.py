@@ -123,6 +123,9 @@ class World:
                                                    {"payload_offset_m": self.profile.physics.payload_offset_m})))
         self.sensor_config = config.sensors or SensorConfig(noise=config.sensor_noise, seed=config.seed)
         self.reset()
+        if self.profile is None:       # load the compiled dynamics now, not in the first control period of a session
+            paper_kernel.derivs(*self._s[2:6], 0.0, 0.0, 0.0, 0.0, self._C, 0)
+            paper_kernel.period(self._s, 0.0, 0.0, 0.0, 0.0, self.dt / self.n_sub, self.n_sub, self._C)
 
     # ---- run control -------------------------------------------------------------------------
     def reset(self) -> None:
