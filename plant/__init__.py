@@ -3,6 +3,6 @@
 Entry points: `plant.world.World` (steppable closed-loop world the rig drives),
 `plant.sim.run_closed_loop` (world + reference controller), `plant.reference.Pipeline`.
 
-May import: numpy, scipy, numba and the standard library; never hil (the rig is built on the plant,
+May import: numpy, scipy, numba, matplotlib (plots.py) and the standard library; never hil (the rig is built on the plant,
 not the other way).
 """

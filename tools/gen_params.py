@@ -8,6 +8,9 @@ and writes C headers under the build tree; nothing it writes is committed.
     gen_params.py build-id --out build_id.h --flags "..." FILE...
     gen_params.py budget   --toml T --dialect X --baud B [--bits-per-byte 10]
     gen_params.py sin-table --toml T --out sin_table_gen.h
+
+May import: plant's base modules (params, errors), hil.dialect (the one dialect hash) and the standard
+library (the firmware build runs it, before and without the rest of the rig).
 """
 from __future__ import annotations
 

@@ -9,23 +9,22 @@ link in pieces; on real-time links they are held in wall time.
 from __future__ import annotations
 
 import collections
-from typing import TYPE_CHECKING, Callable
+from typing import Callable
 
 from hil.link.base import Link, LinkWrapper, RxChunk
 
 from .wire import HEADER_LEN, Framer, flip_bits, garbage_burst, truncate
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .plan import FaultPlan
 
 Log = Callable[[int, str], None]
 RX_FRAME_KINDS = ("rx-corrupt", "rx-corrupt-payload", "rx-drop", "rx-delay", "rx-jitter")
 
 
 class FaultLink(LinkWrapper):
-    """Applies a FaultPlan's link faults to ``inner``; everything else passes through unchanged."""
+    """Applies a FaultPlan's link faults to ``inner``; everything else passes through unchanged.
 
-    def __init__(self, inner: Link, plan: "FaultPlan", log: Log | None = None):
+    ``plan`` is the hil.faults.plan.FaultPlan that made it (plan imports this module, not the other way)."""
+
+    def __init__(self, inner: Link, plan, log: Log | None = None):
         super().__init__(inner)
         self.plan = plan
         self.log = log or (lambda level, text: None)

@@ -15,7 +15,7 @@ protocol, replay's reference, summary) and plant, and nothing above it (no cmd_*
 
 Every wait uses ``hil.timeout.Timeout``.
 
-May import: hil.replay, hil.faults, hil.record, hil.link and hil's base modules, and plant; never
+May import: hil.replay, hil.live, hil.faults, hil.record, hil.link and hil's base modules, and plant; never
 check, campaign, bench or cli.
 """
 
