@@ -1,4 +1,5 @@
-"""The controller's parameter table as the rig sees it (names, ranges, constants).
+"""The controller's parameters for the rig: plant.params.ParamTable (the one table and its one contract:
+errors are ConfigErrors, exit 2, naming the fix), --param assignments, the link's baud and clock.
 
 Read from ``firmware/params.toml``, the one place parameters live; the firmware
 build generates its C table from the same file.
@@ -6,46 +7,11 @@ build generates its C table from the same file.
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from plant.errors import ParamError
-from plant.params import PARAMS_TOML, ParamSpec, param_table
-from plant.params import ParamTable as PlantParamTable
+from plant.params import ParamSpec, ParamTable, param_table  # noqa: F401 (the one table, re-exported for the rig)
 
 from .errors import ConfigError
 
-
-class ParamTable:
-    """The parameter table with the rig's errors (exit 2, a fix named); parsed by plant.params only."""
-
-    def __init__(self, table: PlantParamTable):
-        self._table = table
-        self.specs = table.specs
-        self.constants = table.constants
-
-    @classmethod
-    def load(cls, path: Path = PARAMS_TOML) -> "ParamTable":
-        """Read through plant.params, the one parser of params.toml."""
-        try:
-            return cls(param_table(path))
-        except ParamError as exc:
-            raise ConfigError(str(exc)) from None
-
-    def __getitem__(self, name: str) -> ParamSpec:
-        try:
-            return self.specs[name]
-        except KeyError:
-            raise ConfigError(f"unknown parameter '{name}'",
-                              f"known ones: {', '.join(self.specs)}") from None
-
-    def check(self, name: str, value: float) -> None:
-        spec = self[name]
-        if not spec.min <= float(value) <= spec.max:
-            raise ConfigError(f"parameter {name}={value} is out of range",
-                              f"give a value in [{spec.min:g}, {spec.max:g}] {spec.unit}".rstrip())
-
-    def defaults(self) -> dict[str, float]:
-        return self._table.defaults()
+__all__ = ["ParamSpec", "ParamTable", "param_table", "parse_assignments", "link_defaults", "DEFAULT_BAUD", "F_CPU_HZ"]
 
 
 def parse_assignments(items: list[str] | None, table: ParamTable) -> dict[str, float]:

@@ -23,10 +23,6 @@ class PlantError(UserError, ValueError):
     """Base class for bad input to the plant simulator or the reference."""
 
 
-class ParamError(PlantError):
-    """An unknown parameter name or an out-of-range parameter value."""
-
-
 class ScenarioError(PlantError):
     """An unknown scenario name or a bad scenario/trajectory option."""
 
@@ -35,3 +31,7 @@ class ConfigError(PlantError):
     """A setting out of range or unknown: a WorldConfig option, a session setting, a command-line value.
 
     The one ConfigError of the project: the rig re-exports it from hil.errors."""
+
+
+class ParamError(ConfigError):
+    """An unknown parameter name or an out-of-range parameter value (a bad setting: a ConfigError)."""

@@ -146,7 +146,7 @@ class ParamTable:
         try:
             return self.specs[name]
         except KeyError:
-            raise ParamError(f"unknown controller parameter {name!r}; valid names: {', '.join(self.specs)}") from None
+            raise ParamError(f"unknown controller parameter {name!r}", f"known ones: {', '.join(self.specs)}") from None
 
     def check(self, name: str, value: float) -> float:
         """``value`` as a float if ``name`` exists and it lies in range (NaN never does)."""
@@ -156,7 +156,8 @@ class ParamTable:
         except (TypeError, ValueError):
             raise ParamError(f"parameter {name}={value!r} is not a number; pass a float") from None
         if not spec.min <= v <= spec.max:
-            raise ParamError(f"parameter {name}={value!r} out of range [{spec.min:g}, {spec.max:g}]; pick a value inside it")
+            raise ParamError(f"parameter {name}={value!r} out of range [{spec.min:g}, {spec.max:g}]",
+                             f"give a value in [{spec.min:g}, {spec.max:g}] {spec.unit}".rstrip())
         return v
 
     def defaults(self) -> dict[str, float]:
