@@ -9,8 +9,20 @@ FW_DIR   := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
 ROOT     := $(abspath $(FW_DIR)/..)
 BUILD    ?= $(ROOT)/build
 PYTHON   ?= python3
-# the link's baud: params.toml [constants] BAUD (the one place), overridable with make BAUD=...
-BAUD     ?= $(shell sed -n 's/^BAUD *= *\([0-9][0-9]*\).*/\1/p' $(dir $(lastword $(MAKEFILE_LIST)))params.toml)
+PARAMS   ?= $(FW_DIR)/params.toml
+TOLERANCES ?= $(ROOT)/hil/tolerances.toml
+PINMAP   ?= $(FW_DIR)/boards/robot/pinmap.toml
+GEN_TOOL := $(ROOT)/tools/gen_params.py
+# the board's clock, the link's baud (params.toml [constants], the one place; make BAUD=... overrides it)
+# and the static SRAM budget (hil/tolerances.toml [resources]), read by the generator: no copy here
+MAKE_VARS := $(shell $(PYTHON) $(GEN_TOOL) make-vars --toml $(PARAMS) --tolerances $(TOLERANCES) || echo FAILED)
+ifneq ($(filter FAILED,$(MAKE_VARS)),)
+$(error tools/gen_params.py make-vars could not read $(PARAMS) or $(TOLERANCES): see the message above)
+endif
+$(foreach v,$(MAKE_VARS),$(eval GEN_$(v)))
+F_CPU_HZ := $(GEN_F_CPU_HZ)
+BAUD     ?= $(GEN_BAUD)
+SRAM_STATIC_BYTES := $(GEN_SRAM_STATIC_BYTES)
 AVR_OPT  ?= -O2
 VARIANT  ?=
 EXTRA_DEFS ?=
@@ -25,8 +37,6 @@ say = @printf '  %-9s %s\n' $(1) $(patsubst $(ROOT)/%,%,$(2))
 endif
 
 DIALECT  := $(ROOT)/hil/dialect/mecanum_hil.xml
-PARAMS   := $(FW_DIR)/params.toml
-GEN_TOOL := $(ROOT)/tools/gen_params.py
 GEN      := $(BUILD)/gen/c
 MAV_STAMP := $(GEN)/mecanum_hil/mavlink.h
 PARAMS_H := $(GEN)/params_gen.h
@@ -73,7 +83,7 @@ AVR_HEX  := $(AVR_DIR)/mecanum_hil.hex
 AVR_SRC  := $(CORE_SRC) $(FW_DIR)/boards/avr/board_avr.cpp $(FW_DIR)/boards/avr/board_hil.cpp \
             $(FW_DIR)/boards/avr/main_avr.cpp
 # -g: debug info only (flash and code are the same), for hil bench --hot's source lines
-AVR_FLAGS := -mmcu=atmega2560 -DF_CPU=16000000UL -DBAUD=$(BAUD)UL $(AVR_OPT) -g $(COMMON_FLAGS) \
+AVR_FLAGS := -mmcu=atmega2560 -DF_CPU=$(F_CPU_HZ)UL -DBAUD=$(BAUD)UL $(AVR_OPT) -g $(COMMON_FLAGS) \
              -fno-exceptions -fno-rtti -fno-threadsafe-statics -ffunction-sections -fdata-sections \
              -flto -Wno-unused-parameter
 AVR_LDFLAGS := -mmcu=atmega2560 $(AVR_OPT) -g -flto -Wl,--gc-sections -lm
@@ -124,7 +134,7 @@ FW_SOURCES := $(sort $(CORE_SRC) $(CORE_HDR) $(wildcard $(FW_DIR)/boards/*/*.cpp
 board_sources = $(wildcard $(foreach b,$(1),$(FW_DIR)/boards/$(b)/*.cpp $(FW_DIR)/boards/$(b)/*.h $(FW_DIR)/boards/$(b)/*.S))
 AVR_ID_SOURCES := $(sort $(CORE_SRC) $(CORE_HDR) $(call board_sources,avr) $(PARAMS) $(DIALECT))
 HOST_ID_SOURCES := $(sort $(CORE_SRC) $(CORE_HDR) $(call board_sources,host) $(PARAMS) $(DIALECT))
-ROBOT_ID_SOURCES := $(sort $(CORE_SRC) $(CORE_HDR) $(call board_sources,avr robot) $(PARAMS) $(DIALECT))
+ROBOT_ID_SOURCES := $(sort $(CORE_SRC) $(CORE_HDR) $(call board_sources,avr robot) $(PINMAP) $(PARAMS) $(DIALECT))
 $(AVR_DIR)/build_id.h: $(AVR_ID_SOURCES) $(GEN_TOOL) FORCE
 	@mkdir -p $(dir $@)
 	@$(PYTHON) $(GEN_TOOL) build-id --out $@ --flags "$(AVR_FLAGS)" $(AVR_ID_SOURCES)
@@ -159,7 +169,7 @@ $(AVR_HEX): $(AVR_ELF)
 sizes: $(AVR_ELF)
 	@avr-size -A $(AVR_ELF) | awk '$$1==".text"{t=$$2} $$1==".data"{d=$$2} $$1==".bss"{b=$$2} $$1==".noinit"{n=$$2} \
 	  END{s=d+b+n; printf "flash %d B (.text %d + .data %d), static SRAM %d B (.data %d + .bss %d + .noinit %d) of 8192\n", t+d, t, d, s, d, b, n; \
-	  if (s>4096){print "error: static SRAM " s " B > 4096 B budget"; exit 1}}'
+	  if (s>$(SRAM_STATIC_BYTES)){print "error: static SRAM " s " B > $(SRAM_STATIC_BYTES) B budget (hil/tolerances.toml)"; exit 1}}'
 
 budget:
 	@$(PYTHON) $(GEN_TOOL) budget --toml $(PARAMS) --dialect $(DIALECT) --baud $(BAUD)
@@ -172,7 +182,12 @@ ROBOT_SRC := $(CORE_SRC) $(FW_DIR)/boards/avr/board_avr.cpp $(FW_DIR)/boards/avr
              $(wildcard $(FW_DIR)/boards/robot/*.cpp)
 ROBOT_OBJ := $(patsubst $(FW_DIR)/%.cpp,$(ROBOT_DIR)/obj/%.o,$(ROBOT_SRC)) $(ROBOT_DIR)/obj/boards/avr/fast_float.o
 ROBOT_FLAGS := $(AVR_FLAGS) -I$(FW_DIR)/boards/avr -I$(FW_DIR)/boards/robot
+# the board's pin header, generated from pinmap.toml (the one place the pins live; nothing of it committed)
+ROBOT_PINS_H := $(ROBOT_DIR)/pins.h
 robot: $(ROBOT_ELF) $(ROBOT_HEX)
+$(ROBOT_PINS_H): $(PINMAP) $(ROOT)/tools/gen_pins.py
+	$(call say,GEN,$@)
+	$(Q)$(PYTHON) $(ROOT)/tools/gen_pins.py --pinmap $(PINMAP) --out $@
 $(ROBOT_DIR)/build_id.h: $(ROBOT_ID_SOURCES) $(GEN_TOOL) FORCE
 	@mkdir -p $(dir $@)
 	@$(PYTHON) $(GEN_TOOL) build-id --out $@ --flags "$(ROBOT_FLAGS)" $(ROBOT_ID_SOURCES)
@@ -180,7 +195,7 @@ $(ROBOT_DIR)/signing_key.h: FORCE
 	@mkdir -p $(dir $@)
 	@$(SIGNING_GEN)
 $(ROBOT_DIR)/obj/core/signing.o: $(ROBOT_DIR)/signing_key.h
-$(ROBOT_DIR)/obj/%.o: $(FW_DIR)/%.cpp $(MAV_STAMP) $(PARAMS_H) $(SIN_H) $(ROBOT_DIR)/build_id.h
+$(ROBOT_DIR)/obj/%.o: $(FW_DIR)/%.cpp $(MAV_STAMP) $(PARAMS_H) $(SIN_H) $(ROBOT_DIR)/build_id.h $(ROBOT_PINS_H)
 	@mkdir -p $(dir $@)
 	$(call say,CXX-robot,$<)
 	$(Q)$(call secret_pre,$(KEYED))$(AVR_CXX) $(ROBOT_FLAGS) $(INCLUDES) -I$(ROBOT_DIR) -MMD -MP -c $< -o $@
@@ -206,7 +221,8 @@ ROBOT_DRIVERS_OBJ := $(ROBOT_DIR)/obj/tests/robot_drivers.o $(ROBOT_DIR)/obj/boa
                      $(patsubst $(FW_DIR)/%.cpp,$(ROBOT_DIR)/obj/%.o,$(wildcard $(FW_DIR)/boards/robot/*.cpp))
 .PHONY: robot-drivers
 robot-drivers: $(ROBOT_DRIVERS_ELF)
-$(ROBOT_DIR)/obj/tests/%.o: $(ROOT)/tests/firmware/programs/%.cpp $(MAV_STAMP) $(PARAMS_H) $(SIN_H) $(ROBOT_DIR)/build_id.h
+$(ROBOT_DIR)/obj/tests/%.o: $(ROOT)/tests/firmware/programs/%.cpp $(MAV_STAMP) $(PARAMS_H) $(SIN_H) $(ROBOT_DIR)/build_id.h \
+                           $(ROBOT_PINS_H)
 	@mkdir -p $(dir $@)
 	$(call say,CXX-robot,$<)
 	$(Q)$(AVR_CXX) $(ROBOT_FLAGS) $(INCLUDES) -I$(ROBOT_DIR) -MMD -MP -c $< -o $@

@@ -14,7 +14,19 @@ from hil.bench.errors import BenchError
 from hil.bench.figures import HIGHER, LOWER
 from hil.bench.profile import ReplayProfile
 
-STEP_BUDGET = 20000        # cycles at 100 Hz (tolerances' [timing.budget."100"], the issue's budget)
+
+
+def tolerance_budgets() -> tuple[int, int, dict]:
+    """(step, loop) cycles at 100 Hz ([timing.budget."100"], the issue's budget) and the [resources] table (flash
+    and SRAM) of hil/tolerances.toml, the one place the budgets live (hil check holds recordings to the same)."""
+    from hil.check.tolerances import Tolerances
+
+    tol = Tolerances.load()
+    step, loop = tol.budget(100.0)
+    return int(step), int(loop), dict(tol.data["resources"])
+
+
+STEP_BUDGET, LOOP_BUDGET, RESOURCES = tolerance_budgets()
 # the stages of firmware/bench/stage_cycles.cpp, in pipeline order: pipeline_step's (frame in -> reply
 # out, the step budget's), then pipeline_after_reply's (after the reply, in the loop's budget only)
 STAGES = ("estimator_update", "control_heading", "controller_tau_bar", "guard_apply", "allocation", "motor_duties",
@@ -95,7 +107,7 @@ def figures(fig, prof: ReplayProfile, robot: dict, stages: dict, robot_s: float)
         fig(f"step_cycles_p99_{prof_name}", f"{prof_name} profile: step cycles, p99", values["step_cycles_p99"],
             "cycles", how, None, LOWER, sec)
         fig(f"loop_cycles_max_{prof_name}", f"{prof_name} profile: loop cycles, max", values["loop_cycles_max"],
-            "cycles", how, 40000, LOWER, sec)
+            "cycles", how, LOOP_BUDGET, LOWER, sec)
     fig("step_cycles_median_robot", "robot profile: step cycles, median", robot["step_cycles_median"], "cycles",
         robot_how, None, LOWER, sec)
     fig("step_headroom_robot", "robot profile: budget minus largest step", STEP_BUDGET - robot["step_cycles_max"],

@@ -12,6 +12,7 @@ from typing import Callable
 
 from hil.bench import budget, measure
 from hil.bench.figures import HIGHER, INFO, LOWER, Figure
+from hil.bench.budget import RESOURCES
 from hil.bench.floatops import avr_libc_floor, op_costs, step_floor
 from hil.bench.hotspots import HotProfile, hotspots, period_hotspots
 from hil.bench.profile import ReplayProfile, profile_recording
@@ -21,8 +22,8 @@ from hil.paths import FIRMWARE_ELF
 RATE_HZ = 100.0                       # the configured control rate (params.toml CTRL_RATE), the default
 TARGET_RATE_HZ = 400.0                # issue 15: the busiest period must fit a 400 Hz period at 16 MHz
 LINK_BAUDS = (DEFAULT_BAUD, 1_000_000)  # link utilisation is reported at both (params.toml BAUD: 500000)
-SRAM_STATIC_BUDGET = 4096             # firmware/Makefile 'sizes' budget
-FLASH_USABLE = 262144 - 8192          # 256 KiB minus the 8 KiB Mega bootloader
+SRAM_STATIC_BUDGET = int(RESOURCES["sram_static_bytes"])     # hil/tolerances.toml (firmware/Makefile 'sizes' too)
+FLASH_USABLE = int(RESOURCES["flash_bytes"])                 # 256 KiB minus the 8 KiB Mega bootloader
 
 
 @dataclass
@@ -327,7 +328,7 @@ def _memory_figures(fig, sizes: dict, recorded: dict, prof: ReplayProfile) -> No
     fig("flash_bytes", "flash (.text + .data)", sizes["flash_bytes"], "B", "avr-size -A on the ELF",
         FLASH_USABLE, LOWER, "memory")
     fig("sram_static_bytes", "static SRAM (.data + .bss + .noinit)", sizes["sram_static_bytes"], "B",
-        "avr-size -A on the ELF (budget of firmware/Makefile 'sizes')", SRAM_STATIC_BUDGET, LOWER, "memory")
+        "avr-size -A on the ELF (budget of hil/tolerances.toml [resources], firmware/Makefile 'sizes')", SRAM_STATIC_BUDGET, LOWER, "memory")
     fw_stack = recorded.get("stack_high_water_bytes") or None
     fig("stack_high_water_bytes", "stack high-water mark (firmware)", fw_stack, "B",
         "largest HIL_TELEMETRY.stack_high_water of the recorded session (the firmware's own paint check)",

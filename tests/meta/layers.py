@@ -30,6 +30,7 @@ CONNECTORS = {"and", "or", "the", "its", "it", "of", "in", ""}
 # a board may include the headers of the boards it is built on (the robot board is the AVR board plus drivers)
 FIRMWARE_BOARDS = {"avr": (), "host": (), "robot": ("avr",)}
 GENERATED_HEADERS = ("params_gen.h", "sin_table_gen.h", "build_id.h", "signing_key.h", "mecanum_hil/mavlink.h")
+BOARD_GENERATED = {"robot": ("pins.h",)}      # the robot board's pins, from pinmap.toml (tools/gen_pins.py)
 
 
 def unit(module: str) -> str | None:
@@ -302,7 +303,8 @@ def firmware_violations(root: Path) -> list[str]:
             if board not in FIRMWARE_BOARDS:
                 bad.append(f"{where}: board {board!r} has no entry in FIRMWARE_BOARDS (tests/meta/layers.py)")
                 continue
-            allowed = core | boards[board] | {h for b in FIRMWARE_BOARDS[board] for h in boards[b]}
+            allowed = core | boards[board] | {h for b in FIRMWARE_BOARDS[board] for h in boards[b]} \
+                | set(BOARD_GENERATED.get(board, ()))
             who = f"the {board} board"
         for m in INCLUDE.finditer(path.read_text()):
             name = m.group(1)
