@@ -10,7 +10,7 @@ DEMO_ARGS ?= --profile paper --target sim --scenario rect --controller ah2 --unc
 DEMO_DURATION ?= --duration 120
 PYTEST_ARGS ?=
 
-.PHONY: all setup build firmware bridge vboard dialect demo demo-full test bench clean golden help
+.PHONY: all setup build firmware bridge vboard dialect kernels demo demo-full test bench clean golden help
 
 all: build
 
@@ -24,7 +24,12 @@ help:
 setup:
 	@tools/setup.sh
 
-build: setup firmware bridge vboard dialect
+build: setup firmware bridge vboard dialect kernels
+
+# numba's compiled simulator kernels (cached in the checkout): compiled here once, not in a first hil sim or campaign
+kernels: setup
+	@$(PY) -c "from plant.batch import warm_kernel; from plant.robot_plant import warm_kernel as robot; \
+	  print(f'simulator kernels ready in {warm_kernel() + robot():.1f} s (numba cache)')"
 
 firmware: setup
 	@$(MAKE) --no-print-directory -C firmware BUILD=$(BUILD) PYTHON=$(PY) avr host robot sizes bench-avr

@@ -4,7 +4,9 @@ run_batch(jobs) returns, per run, the same metrics dict plant.sim.run_closed_loo
 tests/plant/test_batch.py), far faster: the runs' states are rows of numpy arrays advanced together by the
 compiled kernel in plant.batch_kernel (with plant.batch_arena for rangers, guard and wall contacts), chunk
 by chunk; the sensor noise each run draws comes from that run's own World (same seeded generator, same
-draws in the same order).
+draws in the same order). run_single(cfg, params) is one run with its time series recorded by the kernel: the
+SimResult of plant.sim.run_closed_loop, bit for bit; closed_loop picks it when the kernel models the run
+(`hil sim` does).
 """
 from __future__ import annotations
 
@@ -18,7 +20,7 @@ import numpy as np
 
 from .params import ControllerParams
 from .reference import estimator
-from .sim import controller_params_for
+from .sim import SimResult, controller_params_for, estimate_metrics, run_closed_loop
 from .world import CHASSIS_HALF
 from .world import World, WorldConfig
 from .dynamics import plant_coeffs
@@ -60,11 +62,57 @@ def run_batch(jobs: Sequence[tuple[WorldConfig, ControllerParams]], chunk_steps:
     return BatchResult(metrics, wall)
 
 
+def closed_loop(cfg: WorldConfig, controller_params: ControllerParams) -> SimResult:
+    """One closed-loop run: through the compiled kernel (run_single) when it models the configuration, else
+    plant.sim.run_closed_loop; the same SimResult either way (tests/plant/test_paper_dynamics_source.py)."""
+    params = controller_params_for(cfg, controller_params)
+    if outside_scope(cfg.profile, {n: params.as_dict()[n] for n in MODELLED_AT}) is None:
+        return run_single(cfg, controller_params)
+    return run_closed_loop(cfg, controller_params)
+
+
+def run_single(cfg: WorldConfig, controller_params: ControllerParams) -> SimResult:
+    """plant.sim.run_closed_loop through the compiled kernel: the same SimResult, bit for bit (its time series
+    recorded by the kernel step by step), for a configuration the kernel models (ValueError otherwise)."""
+    wall0 = time.perf_counter()
+    params = controller_params_for(cfg, controller_params)
+    why = outside_scope(cfg.profile, {n: params.as_dict()[n] for n in MODELLED_AT})
+    if why is not None:
+        raise ValueError(f"plant.batch cannot run this configuration: {why}; use plant.sim.run_closed_loop")
+    world = World(cfg, params.constants)
+    n, dt = world.n_steps, world.dt
+    R = np.zeros((1, n, K.N_R))
+    metrics = _run_group([(0, world, params)], CHUNK_STEPS, R)[0]
+    rec = R[0]
+    ref = _shared_arrays(world, params)[0][:n, 0:3]
+    pose, est = rec[:, K.R_POSE:K.R_POSE + 3], rec[:, K.R_EST:K.R_EST + 3]
+    lam = rec[:, K.R_LAM:K.R_LAM + 3]
+    unc = world.uncertainty             # the true parameters in force at step k: those World.advance set at k - 1
+    if unc.time_varying:
+        true_lams = [unc.true_params(max(k - 1, 0) * dt).lam for k in range(n)]
+    else:
+        true_lams = [unc.true_params(0.0).lam] * n
+    err = pose - ref
+    err[:, 2] = np.remainder(err[:, 2] + math.pi, 2 * math.pi) - math.pi
+    metrics.update(estimate_metrics(pose, ref, est))
+    true_lam = np.array(true_lams, dtype=float).reshape(n, 3)
+    if n:
+        metrics["lambda_hat_final"] = [float(v) for v in lam[-1]]
+        metrics["lambda_hat_peak"] = [float(v) for v in np.max(np.abs(lam), axis=0)]
+        metrics["lambda_true_final"] = [float(v) for v in true_lams[-1]]
+    metrics["wall_s"] = time.perf_counter() - wall0
+    return SimResult(cfg, metrics, np.array([k * dt for k in range(n)], dtype=float), pose.copy(), ref.copy(),
+                     est.copy(), rec[:, K.R_TORQUE:K.R_TORQUE + 4].copy(), lam.copy(), true_lam, err,
+                     rec[:, K.R_STATUS].astype(np.uint8))
+
+
 def warm_kernel() -> float:
     """Load the compiled kernel (numba's on-disk cache; a compile on a fresh checkout) with a one-step run, so a
     worker pays for it once, before its first task; the seconds it took."""
     t0 = time.perf_counter()
-    run_batch([(WorldConfig(duration_s=0.01, sensor_noise=False), ControllerParams.from_toml())])
+    job = (WorldConfig(duration_s=0.01, sensor_noise=False), ControllerParams.from_toml())
+    run_batch([job, job])            # the parallel kernel of many runs (advance_chunk)
+    run_single(*job)                 # the kernel of one run (advance_one), with its record
     return time.perf_counter() - t0
 
 
@@ -214,8 +262,9 @@ def _pack(world: World, params: ControllerParams) -> tuple[np.ndarray, np.ndarra
     return P, S
 
 
-def _run_group(members: list, chunk_steps: int) -> list:
-    """Run one group (same trajectory and timing) through the kernel; the metrics of each member."""
+def _run_group(members: list, chunk_steps: int, R: np.ndarray | None = None) -> list:
+    """Run one group (same trajectory and timing) through the kernel; the metrics of each member. R (members x
+    steps x K.N_R), if given, gets every step's record."""
     _, world0, params0 = members[0]
     ref, time_us, dtk, noadapt = _shared_arrays(world0, params0)
     pings = _ping_steps(world0)
@@ -229,12 +278,14 @@ def _run_group(members: list, chunk_steps: int) -> list:
     rnoise = np.zeros((len(members), noise.shape[1], A.N_RANGERS))
     ping_flags = np.zeros(n, dtype=np.bool_)
     ping_flags[pings] = True
+    if R is None:
+        R = np.zeros((len(members), 0, K.N_R))
     for k0 in range(0, n, chunk_steps):
         k1 = min(n, k0 + chunk_steps)
         for i, feed in enumerate(feeds):
             feed.fill(k0, k1, noise[i], rnoise[i])
-        K.advance_chunk(P, S, I, noise, rnoise, k0, k1, ref, time_us, dtk, noadapt, ping_flags, world0.dt,
-                        world0.n_sub)
+        step = K.advance_one if len(members) == 1 else K.advance_chunk
+        step(P, S, I, noise, rnoise, k0, k1, ref, time_us, dtk, noadapt, ping_flags, world0.dt, world0.n_sub, R)
     out = []
     for i, (_, world, _) in enumerate(members):
         out.append(_metrics(world, S[i]))

@@ -116,12 +116,13 @@ P_NOISE_FLAG = 16        # the kernel's P_NOISE (sensor noise on)
 
 @njit(cache=True)
 def guard(P, S, i, f0, f1, now_us, cs, sn):
-    """plant.reference.guard.apply on (f0, f1) with cs, sn = cos, sin of the estimated heading."""
+    """plant.reference.guard.apply on (f0, f1) with cs, sn = cos, sin of the estimated heading:
+    (f0, f1, a ranger acted, the ranges are stale)."""
     if S[i, S_HASR] == 0.0:
-        return f0, f1
-    age = ((np.int64(now_us) - np.int64(S[i, S_RT])) & 0xFFFFFFFF) * 1e-6
-    if age > P[i, P_RTO]:
-        return f0, f1
+        return f0, f1, False, False
+    if ranges_stale(P, S, i, now_us):
+        return f0, f1, False, True
+    acted = False
     lo, no_echo, dist = P[i, P_RMIN], P[i, P_NOECHO], P[i, P_GDIST]
     for j in range(N_RANGERS):
         mm = S[i, S_RMM + j]
@@ -139,7 +140,16 @@ def guard(P, S, i, f0, f1, now_us, cs, sn):
         k = P[i, P_GGAIN] * (dist - d)
         f0 -= k * u0
         f1 -= k * u1
-    return f0, f1
+        acted = True
+    return f0, f1, acted, False
+
+
+@njit(cache=True)
+def ranges_stale(P, S, i, now_us):
+    """The last HIL_RANGES is older than RANGE_TIMEOUT (none yet: not stale, the guard is off)."""
+    if S[i, S_HASR] == 0.0:
+        return False
+    return ((np.int64(now_us) - np.int64(S[i, S_RT])) & 0xFFFFFFFF) * 1e-6 > P[i, P_RTO]
 
 
 @njit(cache=True)

@@ -17,7 +17,8 @@ import numpy as np
 from numba import njit, prange
 
 from .paper_kernel import accel, rk4, wheels
-from .batch_arena import N_P_ARENA, N_S_ARENA, P_ARENA, count_contact, guard, remainder, set_ranges
+from .batch_arena import N_P_ARENA, N_S_ARENA, P_ARENA, count_contact, guard, ranges_stale, remainder, set_ranges
+from .reference.pipeline import STATUS_ACTIVE, STATUS_BOUNDARY, STATUS_RANGES_STALE, STATUS_SATURATED
 
 _PI = math.pi
 _NEG_PI = -math.pi
@@ -39,6 +40,10 @@ S_X, S_T, S_F, S_HASF, S_EP, S_EV, S_FIRST, S_LAM, S_SE2, S_MAXE, S_STH2, S_EN, 
     0, 10, 14, 18, 19, 22, 25, 26, 29, 30, 31, 32, 33, 34, 42, 43)
 N_S = N_S_ARENA          # S_C..S_C+7: the plant coefficients in force (Mt, ml, Izz, schur, L, r, fric, eps);
                          # S_ECOS, S_ESIN: cos and sin of the estimator's heading after its last update
+
+# ---- columns of the per-step record R[i, k] (what plant.sim.run_closed_loop records of step k) ------------
+R_POSE, R_EST, R_TORQUE, R_LAM, R_STATUS = 0, 3, 6, 10, 13      # true pose before the period, estimate after
+N_R = 14                                                        # the step, the pipeline's torques, lambda_hat
 
 
 @njit(cache=True)
@@ -104,9 +109,12 @@ def _sat16(v):
 
 
 @njit(cache=True)
-def _step(P, S, I, i, k, ref, time_us, dtk, noadapt, e, ping, er, dt, n_sub):
-    """One control step of run i: a ping's ranges, sensor frame, reference pipeline, World.advance, metrics."""
+def _step(P, S, I, i, k, ref, time_us, dtk, noadapt, e, ping, er, dt, n_sub, R, rec):
+    """One control step of run i: a ping's ranges, sensor frame, reference pipeline, World.advance, metrics;
+    rec: the step's record into R[i, k] too."""
     C = S[i]
+    if rec:
+        R[i, k, R_POSE], R[i, k, R_POSE + 1], R[i, k, R_POSE + 2] = S[i, 0], S[i, 1], S[i, 2]
     if ping:
         set_ranges(P, S, i, er, time_us[k])
     # ---- World.sensor_frame: the IMU from derivs with the torque held, encoders ----
@@ -191,8 +199,11 @@ def _step(P, S, I, i, k, ref, time_us, dtk, noadapt, e, ping, er, dt, n_sub):
         else:
             S[i, S_LAM], S[i, S_LAM + 1], S[i, S_LAM + 2] = P[i, P_L00], P[i, P_L01], P[i, P_L02]
     # ---- guard (without an arena every ranger reads no echo: tau_bar passes unchanged); allocation ----
+    boundary, stale = False, False
     if P[i, P_ARENA] != 0.0:
-        tb0, tb1 = guard(P, S, i, tb0, tb1, time_us[k], ce, se)
+        tb0, tb1, boundary, stale = guard(P, S, i, tb0, tb1, time_us[k], ce, se)
+    elif rec:
+        stale = ranges_stale(P, S, i, time_us[k])
     L = P[i, P_LEV]
     t0, t1, t2 = tb0 / 4.0, tb1 / 4.0, tb2 / (4.0 * L * L)
     b0, b1 = cs * t0 + sn * t1, -sn * t0 + cs * t1
@@ -208,10 +219,17 @@ def _step(P, S, I, i, k, ref, time_us, dtk, noadapt, e, ping, er, dt, n_sub):
     fc2 = 0.0 if abs(wd2) < db else (f if wd2 > 0.0 else -f)
     fc3 = 0.0 if abs(wd3) < db else (f if wd3 > 0.0 else -f)
     lim = P[i, P_TMAX]
-    T0 = _clip(rw * (ta0 + fc0), lim)
-    T1 = _clip(rw * (ta1 + fc1), lim)
-    T2 = _clip(rw * (ta2 + fc2), lim)
-    T3 = _clip(rw * (ta3 + fc3), lim)
+    u0, u1, u2, u3 = rw * (ta0 + fc0), rw * (ta1 + fc1), rw * (ta2 + fc2), rw * (ta3 + fc3)
+    T0, T1, T2, T3 = _clip(u0, lim), _clip(u1, lim), _clip(u2, lim), _clip(u3, lim)
+    if rec:
+        sat = (u0 > lim or u0 < -lim or u1 > lim or u1 < -lim or u2 > lim or u2 < -lim or u3 > lim or u3 < -lim)
+        status = STATUS_ACTIVE | (STATUS_BOUNDARY if boundary else 0) | (STATUS_RANGES_STALE if stale else 0) \
+            | (STATUS_SATURATED if sat else 0)
+        for j in range(3):
+            R[i, k, R_EST + j] = S[i, S_EP + j]
+            R[i, k, R_LAM + j] = S[i, S_LAM + j]
+        R[i, k, R_TORQUE], R[i, k, R_TORQUE + 1], R[i, k, R_TORQUE + 2], R[i, k, R_TORQUE + 3] = T0, T1, T2, T3
+        R[i, k, R_STATUS] = status
     # ---- World.advance ----
     lim = P[i, P_TLIM]
     T0, T1, T2, T3 = _clip(T0, lim), _clip(T1, lim), _clip(T2, lim), _clip(T3, lim)
@@ -245,9 +263,24 @@ def _clip(T, lim):
 
 
 @njit(cache=True, parallel=True)
-def advance_chunk(P, S, I, noise, rnoise, k0, k1, ref, time_us, dtk, noadapt, pings, dt, n_sub):
+def advance_chunk(P, S, I, noise, rnoise, k0, k1, ref, time_us, dtk, noadapt, pings, dt, n_sub, R):
     """Steps k0..k1-1 of every run (prange over runs); noise[i, k - k0] holds run i's IMU normals of step k,
-    rnoise[i, k - k0] its ranger normals when pings[k] (a HIL_RANGES is due)."""
+    rnoise[i, k - k0] its ranger normals when pings[k] (a HIL_RANGES is due); R (runs x steps x N_R) gets
+    each step's record, unless it has no steps (shape (runs, 0, N_R): metrics only)."""
+    rec = R.shape[1] > 0
     for i in prange(S.shape[0]):
-        for k in range(k0, k1):
-            _step(P, S, I, i, k, ref, time_us, dtk, noadapt, noise[i, k - k0], pings[k], rnoise[i, k - k0], dt, n_sub)
+        _steps(P, S, I, i, noise, rnoise, k0, k1, ref, time_us, dtk, noadapt, pings, dt, n_sub, R, rec)
+
+
+@njit(cache=True)
+def advance_one(P, S, I, noise, rnoise, k0, k1, ref, time_us, dtk, noadapt, pings, dt, n_sub, R):
+    """advance_chunk for a batch of one run, without the thread pool's start per call."""
+    _steps(P, S, I, 0, noise, rnoise, k0, k1, ref, time_us, dtk, noadapt, pings, dt, n_sub, R, R.shape[1] > 0)
+
+
+@njit(cache=True)
+def _steps(P, S, I, i, noise, rnoise, k0, k1, ref, time_us, dtk, noadapt, pings, dt, n_sub, R, rec):
+    """Steps k0..k1-1 of run i."""
+    for k in range(k0, k1):
+        _step(P, S, I, i, k, ref, time_us, dtk, noadapt, noise[i, k - k0], pings[k], rnoise[i, k - k0], dt, n_sub,
+              R, rec)

@@ -78,7 +78,7 @@ def _overrides(items: list[str]) -> dict[str, float]:
 
 def run(args: argparse.Namespace) -> int:
     """Run the simulation(s) of the parsed arguments; 0 on success, 2 on an argument error."""
-    from plant.sim import run_closed_loop
+    from plant.batch import closed_loop      # the compiled kernel where it models the run, else the per-run loop
     if args.table:
         if args.jobs < 1:
             print(f"hil sim: error: --jobs {args.jobs} must be >= 1", file=sys.stderr)
@@ -112,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
     except (_ArgError, PlantError) as exc:
         print(f"hil sim: error: {exc}", file=sys.stderr)
         return 2
-    results = {c.controller: run_closed_loop(c, cparams) for c in cfgs}
+    results = {c.controller: closed_loop(c, cparams) for c in cfgs}
     keys = JSON_KEYS + (ROBOT_JSON_KEYS if args.profile == "robot" else ())
     if args.json:
         objs = {k: {key: r.metrics[key] for key in keys} for k, r in results.items()}

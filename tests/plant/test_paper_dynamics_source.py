@@ -19,13 +19,36 @@ WANT = json.loads(D.DIGESTS.read_text())
 FORMULAS = ("aw = (f2 - (ga * f0 + gb * f1) / Mt) / schur", "q0 += h6 * (p10 + 2.0 * (p20 + p30) + p40)")
 
 
+@pytest.mark.parametrize("loop", ["per-run", "kernel"])
 @pytest.mark.parametrize("case", D.CASES, ids=lambda c: "/".join(str(v) for v in c[:6]))
-def test_closed_loop_runs_are_bit_identical_to_the_plain_python_loop(case):
+def test_closed_loop_runs_are_bit_identical_to_the_plain_python_loop(case, loop):
+    """The per-run loop (World + Pipeline) and one run through the compiled kernel (plant.batch.run_single,
+    what hil sim runs) give every time series and metric the plain-Python code gave."""
+    from plant.batch import run_single
     from plant.params import ControllerParams
     from plant.sim import run_closed_loop
 
-    got = D.digest(run_closed_loop(D._config(case), ControllerParams.from_toml()))
+    run = run_closed_loop if loop == "per-run" else run_single
+    got = D.digest(run(D._config(case), ControllerParams.from_toml()))
     assert got == WANT["/".join(str(v) for v in case)]
+
+
+def test_hil_sim_runs_the_paper_profile_through_the_compiled_kernel(monkeypatch, capsys):
+    """One `hil sim` run goes through plant.batch.run_single and prints the per-run loop's figures."""
+    import plant.batch as B
+    from hil.cli.sim import JSON_KEYS, main
+    from plant.params import ControllerParams
+    from plant.sim import run_closed_loop
+    from plant.world import WorldConfig
+
+    calls, real = [], B.run_single
+    monkeypatch.setattr(B, "run_single", lambda *a: calls.append(a) or real(*a))
+    assert main(["--scenario", "field", "--controller", "ah2", "--duration", "6", "--seed", "4", "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    want = run_closed_loop(WorldConfig(scenario="field", controller="ah2", duration_s=6.0, seed=4),
+                           ControllerParams.from_toml()).metrics
+    assert len(calls) == 1 and {k: got[k] for k in JSON_KEYS if k != "wall_s"} == \
+        {k: want[k] for k in JSON_KEYS if k != "wall_s"}
 
 
 def test_world_stepped_by_hand_and_the_dynamics_are_bit_identical():
