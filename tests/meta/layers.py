@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import ast
+import functools
 import re
 import sys
 from dataclasses import dataclass, field
@@ -51,19 +52,26 @@ def module_name(root: Path, path: Path) -> str:
     return ".".join(path.relative_to(root).with_suffix("").parts).removesuffix(".__init__")
 
 
-def _is_module(root: Path, dotted: str) -> bool:
-    p = root.joinpath(*dotted.split("."))
-    return p.with_suffix(".py").exists() or (p / "__init__.py").exists()
+def modules(root: Path) -> frozenset:
+    """Every hil, plant and tools module of the tree, dotted (a package by its own name)."""
+    return frozenset(module_name(root, p) for p in python_files(root))
 
 
-def imports_of(root: Path, path: Path) -> list[tuple[int, str]]:
+def imports_of(root: Path, path: Path, mods: frozenset | None = None) -> list[tuple[int, str]]:
     """(line, absolute module) of every import in a source file: relative ones resolved, ``from P import m`` as
     P.m when m is a module, imports in functions and under TYPE_CHECKING, importlib.import_module and
     __import__ of a literal (or an f-string's literal start); for one of a computed name, every string in the
-    file that names a hil or plant module."""
+    file that names a hil or plant module. mods: modules(root), given by a caller that asks about many files
+    (answers are cached by the file's text and the tree's modules: a copy of the tree parses what differs)."""
+    mods = modules(root) if mods is None else mods
     rel = path.relative_to(root).with_suffix("")
-    package = list(rel.parts[:-1])
-    tree = ast.parse(path.read_text())
+    return list(_imports(tuple(rel.parts[:-1]), path.read_text(), mods))
+
+
+@functools.lru_cache(maxsize=8192)
+def _imports(package_parts: tuple, text: str, mods: frozenset) -> tuple:
+    package = list(package_parts)
+    tree = ast.parse(text)
     out = []
     dynamic = False
     for node in ast.walk(tree):
@@ -73,7 +81,7 @@ def imports_of(root: Path, path: Path) -> list[tuple[int, str]]:
             base = package[: len(package) - node.level + 1] if node.level else []
             mod = ".".join(base + ([node.module] if node.module else []))
             for a in node.names:
-                out.append((node.lineno, f"{mod}.{a.name}" if _is_module(root, f"{mod}.{a.name}") else mod))
+                out.append((node.lineno, f"{mod}.{a.name}" if f"{mod}.{a.name}" in mods else mod))
         elif isinstance(node, ast.Call):
             f = node.func
             name = f.attr if isinstance(f, ast.Attribute) else f.id if isinstance(f, ast.Name) else ""
@@ -91,7 +99,7 @@ def imports_of(root: Path, path: Path) -> list[tuple[int, str]]:
             if isinstance(node, ast.Constant) and isinstance(node.value, str) and \
                     re.fullmatch(r"(hil|plant)(\.\w+)+", node.value):
                 out.append((node.lineno, node.value))
-    return out
+    return tuple(out)
 
 
 @dataclass
@@ -217,12 +225,13 @@ def python_files(root: Path) -> list[Path]:
 def python_violations(root: Path) -> list[str]:
     """Every import that breaks its package's May import, a ban, an only-importers clause or the layers."""
     table = rules(root)
+    mods = modules(root)
     bad = []
     for path in python_files(root):
         me = module_name(root, path)
         mine = unit(me) if not me.startswith("tools.") else "tools"
         where = path.relative_to(root)
-        for line, target in imports_of(root, path):
+        for line, target in imports_of(root, path, mods):
             theirs = unit(target)
             if theirs is not None and theirs != mine and RANK[theirs] > RANK[mine]:
                 bad.append(f"{where}:{line} ({mine}, layer {RANK[mine]}) imports {target} (layer {RANK[theirs]})")
@@ -242,9 +251,10 @@ def python_violations(root: Path) -> list[str]:
 def import_graph(root: Path) -> dict[str, set[str]]:
     """module -> the hil/plant/tools modules it imports (a package's name stands for its __init__)."""
     graph = {}
+    mods = modules(root)
     for path in python_files(root):
         me = module_name(root, path)
-        graph[me] = {t for _, t in imports_of(root, path) if unit(t) is not None and t != me}
+        graph[me] = {t for _, t in imports_of(root, path, mods) if unit(t) is not None and t != me}
     return {m: {t for t in ts if t in graph} for m, ts in graph.items()}
 
 
