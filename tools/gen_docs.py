@@ -16,6 +16,8 @@ A generated block in a Markdown file reads
 Kinds: `sim-table` (a docs/data/reference-*.json, as `hil sim --table` prints it), `ratios` (AH2/H2 of a
 metric, paired by seed, from a campaign's Parquet), `loop` (in-the-loop sessions of a campaign's Parquet),
 `bench` (the figures of a `hil bench --json` file).
+
+May import: hil.cli, hil.campaign, hil.session and plant (the tables they compute), and the standard library.
 """
 from __future__ import annotations
 

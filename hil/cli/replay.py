@@ -46,7 +46,7 @@ def run(args) -> int:
               f"{result.telemetry} HIL_TELEMETRY, {result.reference_steps} reference steps, "
               f"{result.rx_bytes} B back in {result.wall_s:.2f} s" + (f"; wrote {result.out}" if result.out else ""))
         if result.match:
-            from ..replay_match import Match
+            from ..replay.match import Match
 
             m = result.match
             print(Match(**{k: m[k] for k in m if k != "matched"}).sentence())

@@ -79,7 +79,7 @@ def _overrides(items: list[str]) -> dict[str, float]:
 
 def run(args: argparse.Namespace) -> int:
     """Run the simulation(s) of the parsed arguments; 0 on success, 2 on an argument error."""
-    from plant.sim import run_closed_loop
+    from plant.batch import closed_loop      # the compiled kernel where it models the run, else the per-run loop
     try:             # hil.settings' checks, as hil run's and a campaign spec's
         settings.check_run(**{f: getattr(args, settings.setting(f).dest) for f in SIM_SETTINGS
                               if f not in ("controller", "params")})
@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     except (_ArgError, PlantError) as exc:
         print(f"hil sim: error: {exc}", file=sys.stderr)
         return 2
-    results = {c.controller: run_closed_loop(c, cparams) for c in cfgs}
+    results = {c.controller: closed_loop(c, cparams) for c in cfgs}
     keys = JSON_KEYS + (ROBOT_JSON_KEYS if args.profile == "robot" else ())
     from plant.world import config_body
     body = config_body(cfgs[0])                              # the body that ran (the same for every controller)

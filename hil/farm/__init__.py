@@ -2,5 +2,5 @@
 place's serial port, ``hil farm up`` (labgrid's coordinator and exporters with virtual Megas) and campaigns
 spread over places. Needs the [farm] extra (labgrid); nothing here imports labgrid until a farm is used.
 
-May import: hil's base modules, hil.board (the virtual Megas), and labgrid; not hil.session or above.
+May import: hil.board (the virtual Megas) and hil's base modules, and labgrid, grpc and serial; never hil.session, hil.check, hil.campaign or hil.cli.
 """

@@ -12,7 +12,7 @@ import pytest
 
 from conftest import BUILD, ROOT, require
 from hil.record import open_recording
-from hil.replay_match import compare
+from hil.replay.match import compare
 from hil.session import Session, SessionConfig
 
 GOLDEN = ROOT / "recordings" / "golden" / "rect-ah2.mcap"

@@ -11,7 +11,7 @@ def scene_geometry(session: dict[str, str]):
     """SceneGeometry of the source session's world, or None when the metadata does not say enough."""
     from plant.world import World, WorldConfig
 
-    from .record.foxglove import SceneGeometry
+    from ..record.foxglove import SceneGeometry
 
     try:
         duration = session.get("duration_s")
@@ -43,7 +43,7 @@ class ReplayScene:
 
 def replay_scene(session: dict[str, str] | None, recorder) -> ReplayScene | None:
     """The Foxglove channels of a replay written to ``recorder``, or None."""
-    from .record.foxglove import FoxgloveScene, recorder_sink
+    from ..record.foxglove import FoxgloveScene, recorder_sink
 
     geometry = scene_geometry(session) if isinstance(session, dict) else None
     if geometry is None:
