@@ -228,14 +228,14 @@ class World:
             return
         lim = self._params.tau_max
         nlim = -lim
-        T0, T1, T2, T3 = torque4
-        T0 = min(lim, max(nlim, float(T0)))
-        T1 = min(lim, max(nlim, float(T1)))
-        T2 = min(lim, max(nlim, float(T2)))
-        T3 = min(lim, max(nlim, float(T3)))
-        isfinite = math.isfinite
+        T0, T1, T2, T3 = float(torque4[0]), float(torque4[1]), float(torque4[2]), float(torque4[3])
+        isfinite = math.isfinite      # before the clamp: max(-lim, nan) is -lim, a NaN would pass as a limit
         if not (isfinite(T0) and isfinite(T1) and isfinite(T2) and isfinite(T3)):
             raise ConfigError(f"advance() got a non-finite torque {list(torque4)!r}; check the controller output")
+        T0 = min(lim, max(nlim, T0))
+        T1 = min(lim, max(nlim, T1))
+        T2 = min(lim, max(nlim, T2))
+        T3 = min(lim, max(nlim, T3))
         self._torque = (T0, T1, T2, T3)
         dt = self.dt
         if self._time_varying:

@@ -28,10 +28,19 @@ class Figure:
 
     @property
     def met(self) -> bool | None:
-        """Whether the target is met; None without a target or a value."""
-        if self.target is None or not _is_number(self.value):
+        """Whether the target is met; None without a target or a value; False for a NaN or inf value or target."""
+        if self.target is None or self.value is None:
+            return None
+        if _non_finite(self.value) or _non_finite(self.target):
+            return False                  # a NaN compares false both ways: it must not read as met or as absent
+        if not _is_number(self.value):
             return None
         return self.value >= self.target if self.better == HIGHER else self.value <= self.target
+
+
+def _non_finite(v) -> bool:
+    """A float that is NaN or infinite (a figure that was computed but is no measurement)."""
+    return isinstance(v, float) and not math.isfinite(v)
 
 
 def _is_number(v) -> bool:
@@ -46,7 +55,7 @@ class Comparison:
     value: float
     baseline: float
     ratio: float | None
-    verdict: str          # better | worse | same | changed (informational figures)
+    verdict: str          # better | worse | same | changed (informational figures) | not finite (NaN/inf on a side)
 
 
 def load_baseline(path: Path) -> dict:
@@ -69,6 +78,10 @@ def compare(figures: list[Figure], baseline: dict) -> list[Comparison]:
     out = []
     for f in figures:
         base = baseline.get(f.key)
+        if _non_finite(f.value) or _non_finite(base):       # json reads NaN and Infinity: name the side
+            side = "now" if _non_finite(f.value) else "baseline"
+            out.append(Comparison(f.key, f.value, base, None, f"not finite ({side})"))
+            continue
         if not (_is_number(f.value) and _is_number(base)):
             continue
         ratio = f.value / base if base != 0 else None

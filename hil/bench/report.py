@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 
 from hil.bench.figures import HIGHER, Comparison, Figure
@@ -17,7 +18,11 @@ def _target_text(f: Figure) -> str:
     if f.target is None:
         return ""
     sign = ">=" if f.better == HIGHER else "<="
-    return f"{sign} {_fmt(f.target)}  {'met' if f.met else ('NOT met' if f.met is False else '-')}"
+    met = f.met
+    verdict = "met" if met else ("NOT met" if met is False else "-")
+    if met is False and not (isinstance(f.value, (int, float)) and math.isfinite(f.value) and math.isfinite(f.target)):
+        verdict = "NOT met (not finite)"
+    return f"{sign} {_fmt(f.target)}  {verdict}"
 
 
 def format_report(figures: list[Figure], float_ops: list[dict], meta: dict,
@@ -55,8 +60,10 @@ def format_report(figures: list[Figure], float_ops: list[dict], meta: dict,
                              f"{_fmt(op.get('avr_libc_cycles', op['cost_cycles'])):>10}")
     if comparisons is not None:
         worse = [c.key for c in comparisons if c.verdict == "worse"]
+        bad = [f"{c.key} {c.verdict[len('not finite '):]}" for c in comparisons if c.verdict.startswith("not finite")]
         lines += ["", f"baseline: {len(comparisons)} figures compared, {len(worse)} worse by more than 10 %"
-                  + (f": {', '.join(worse)}" if worse else "")]
+                  + (f": {', '.join(worse)}" if worse else "")
+                  + (f"; {len(bad)} not finite: {', '.join(bad)}" if bad else "")]
     for note in notes or []:
         lines.append(f"note: {note}")
     lines.append(f"(benchmark took {meta.get('bench_wall_s', 0):.1f} s wall)")

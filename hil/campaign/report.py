@@ -140,6 +140,10 @@ def evaluate_gates(rep: Report, gates: list) -> list[GateResult]:
                      cell_stats(rep.rows, g.metric, rep.shown)]
             axes = rep.shown
         items = [(k, v) for k, v in items if select(k, axes, g.where)]
+        lost = _nonfinite_run(rep.rows, g, axes)
+        if lost is not None:              # the cell statistics leave such a run out: the gate must not
+            out.append(GateResult(g, False, lost))
+            continue
         if not items:
             out.append(GateResult(g, False, "no cell of the results matches it"))
             continue
@@ -151,6 +155,21 @@ def evaluate_gates(rep: Report, gates: list) -> list[GateResult]:
         else:
             out.append(GateResult(g, True, f"worst {_fmt(max(v for _, v in items))} over {len(items)} cell(s)"))
     return out
+
+
+def _nonfinite_run(rows: list, g: Gate, axes: list) -> Optional[str]:
+    """'<metric> nan in run R (axis=value, ...)' for the first ok run the gate selects whose metric is NaN or inf."""
+    for r in rows:
+        v = r.get(g.metric)
+        if r.get("status") != "ok" or not isinstance(v, float) or math.isfinite(v):
+            continue
+        key = tuple(r.get(a) for a in axes)
+        if g.ratio and r.get("controller") not in g.ratio.split("/"):
+            continue
+        if select(key, axes, g.where):
+            cell = ", ".join(f"{a}={_key_text(x)}" for a, x in zip(axes, key))
+            return f"{g.metric} {v!r} in run {r.get('run_id', '?')} (seed {r.get('seed')}{', ' + cell if cell else ''})"
+    return None
 
 
 def write_plots(rep: Report, folder: Path) -> list[Path]:

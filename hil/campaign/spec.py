@@ -171,6 +171,9 @@ class CampaignSpec:
         for g in self.gates:
             if g.stat not in GATE_STATS:
                 raise ConfigError(f"gate on {g.metric}: stat {g.stat!r} unknown", f"use {', '.join(GATE_STATS)}")
+            if not (isinstance(g.below, (int, float)) and g.below == g.below and abs(g.below) != float("inf")):
+                raise ConfigError(f"gate on {g.metric}: below = {g.below!r} is not a finite number (nothing is "
+                                  "below NaN, everything below inf)", "write a finite limit, e.g. below = 0.5")
             if g.ratio is not None and len(g.ratio.split("/")) != 2:
                 raise ConfigError(f"gate ratio {g.ratio!r} is not A/B", "write e.g. ratio = \"ah2/h2\"")
 

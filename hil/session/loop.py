@@ -8,6 +8,7 @@ the next control instant). ``--timeout`` bounds the longest run of unanswered fr
 
 from __future__ import annotations
 
+import math
 import time
 
 from ..errors import LinkTimeout
@@ -85,15 +86,20 @@ class ControlLoop:
             reply_ns, reply = self._await_actuator(seq, t_k, dt_ns, realtime)
             miss = reply_ns is None or reply_ns > t_k + dt_ns
             answered = reply is not None and not reply.status & STATUS_LINK_LOSS
+            finite = True
             if reply is not None:
-                torque = list(reply.torque)
+                finite = all(math.isfinite(v) for v in reply.torque)
+                if finite:
+                    torque = list(reply.torque)
+                else:                         # a NaN must not reach the plant (its clamp would turn it into a limit)
+                    log(3, f"step {k}: HIL_ACTUATOR torque {list(reply.torque)} is not finite; holding the last torques")
                 duty = [int(n) for n in reply.duty]
                 status = reply.status
                 cycles = reply.step_cycles
             else:
                 status, cycles = 0, None
                 log(3, f"step {k}: no HIL_ACTUATOR before the deadline; holding the last torques")
-            self.steps.append(StepRecord(k, t_k, reply_ns, cycles, status, miss, answered))
+            self.steps.append(StepRecord(k, t_k, reply_ns, cycles, status, miss, answered, finite))
             if answered:
                 if self.agreement is not None:
                     post(self.agreement.add, reply)     # after the twin's step for this frame (the tap's)

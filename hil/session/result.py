@@ -20,6 +20,7 @@ class StepRecord:
     status: int
     deadline_miss: bool
     answered: bool = False               # answered by its own HIL_ACTUATOR (not a link-loss reply)
+    finite: bool = True                  # the reply's four torques were finite numbers (no NaN, no inf)
 
 
 @dataclass
@@ -62,6 +63,16 @@ def identity_figures(identity) -> dict:
                 dialect_hash=f"0x{identity.dialect_hash:08x}")
 
 
+def nonfinite_torques(steps, agreement) -> tuple[int, str | None]:
+    """(how many non-finite torques the firmware or the float64 twin gave, where the first came from)."""
+    bad = [s for s in steps if not s.finite]       # the firmware's own are counted by the loop, every reply
+    twin = agreement.nonfinite_twin if agreement is not None else 0
+    first = f"the firmware's HIL_ACTUATOR at step {bad[0].k}" if bad else None
+    if first is None and twin:
+        first = agreement.first_nonfinite
+    return len(bad) + twin, first
+
+
 def build_result(cfg, *, world, port, steps, agreement, faults, telem_div: int, wall_s: float,
                  events: list[str]) -> SessionResult:
     """The SessionResult of a finished loop, with its verdict (decided in ``verdict.judge``)."""
@@ -81,7 +92,8 @@ def build_result(cfg, *, world, port, steps, agreement, faults, telem_div: int, 
                     misses=timing["deadline_misses"], rms_m=metrics.get("rms_position_error_m"),
                     max_m=metrics.get("max_position_error_m"), realtime=cfg.is_realtime,
                     board=ident.get("board"), step_cycles_max=timing.get("step_cycles_max"),
-                    cycles_per_period=timing.get("cycles_per_period"))
+                    cycles_per_period=timing.get("cycles_per_period"),
+                    nonfinite=nonfinite_torques(steps, agreement))
     timing["replies"] = answered
     record = str(cfg.record) if cfg.record else None
     return SessionResult(config={**asdict(cfg), "record": record}, identity=ident, metrics=metrics, link=link,

@@ -8,6 +8,7 @@ session records is, by construction, what check recomputes: bit for bit, faults 
 from __future__ import annotations
 
 import collections
+import math
 
 from ..replay import TxRecord, iter_reference
 
@@ -44,6 +45,9 @@ class Agreement:
         self.n = 0
         self.max_abs = 0.0
         self.sum_sq = 0.0
+        self.nonfinite = 0                   # compared pairs with a NaN or inf on either side
+        self.nonfinite_twin = 0              # of which the twin's side was not finite (the firmware's was)
+        self.first_nonfinite: str | None = None   # where the first came from (which side, frame, wheel)
         self._torque: dict[int, list[float]] = {}
         self._replies: dict[int, list[float]] = {}   # replies in before their twin step (pins mode: the
                                                      # twin waits for the board's HIL_BOARD_SENSORS)
@@ -53,7 +57,7 @@ class Agreement:
         t = int(step["time_us"])
         fw = self._replies.pop(t, None)
         if fw is not None:
-            self._compare(fw, step["torque"])
+            self._compare(fw, step["torque"], t)
             return
         self._torque[t] = step["torque"]
         self._trim(self._torque)
@@ -66,19 +70,49 @@ class Agreement:
             self._replies[t] = list(reply.torque)
             self._trim(self._replies)
             return
-        self._compare(reply.torque, ref)
+        self._compare(reply.torque, ref, t)
 
     def _trim(self, waiting: dict) -> None:
         while len(waiting) > self.KEEP:
             del waiting[next(iter(waiting))]
 
-    def _compare(self, fw, ref) -> None:
-        diff = max(abs(a - b) for a, b in zip(fw, ref))
+    def _compare(self, fw, ref, time_us: int) -> None:
         self.n += 1
-        self.max_abs = max(self.max_abs, diff)
+        where = _nonfinite(fw, "firmware's HIL_ACTUATOR")
+        if where is None:
+            where = _nonfinite(ref, "float64 twin")
+            self.nonfinite_twin += where is not None
+        if where is not None:                # max() would swallow a NaN (max(0.0, nan) == 0.0): count it
+            self.nonfinite += 1
+            if self.first_nonfinite is None:
+                self.first_nonfinite = f"{where} for the frame at time_us={time_us}"
+            return
+        diff = 0.0
+        for a, b in zip(fw, ref):
+            d = abs(a - b)
+            if d > diff:
+                diff = d
+        if diff > self.max_abs:
+            self.max_abs = diff
         self.sum_sq += diff * diff
 
     def figures(self) -> dict:
-        return {"ref_torque_max_abs_err": self.max_abs,
-                "ref_torque_rms_err": (self.sum_sq / self.n) ** 0.5 if self.n else 0.0,
-                "ref_steps_compared": self.n}
+        """The agreement figures; the error figures are None (not measured) once a non-finite torque was seen."""
+        finite = self.n - self.nonfinite
+        bad = self.nonfinite > 0
+        return {"ref_torque_max_abs_err": None if bad else self.max_abs,
+                "ref_torque_rms_err": None if bad else ((self.sum_sq / finite) ** 0.5 if finite else 0.0),
+                "ref_steps_compared": self.n,
+                "ref_torque_nonfinite": self.nonfinite,
+                "ref_torque_first_nonfinite": self.first_nonfinite}
+
+
+WHEELS = ("FL", "FR", "RL", "RR")
+
+
+def _nonfinite(torque, side: str) -> str | None:
+    """'<side> torque <wheel> = nan' for the first non-finite wheel torque, None when all four are finite."""
+    for i, v in enumerate(torque):
+        if not math.isfinite(v):
+            return f"{side} torque {WHEELS[i] if i < len(WHEELS) else i} = {v!r}"
+    return None

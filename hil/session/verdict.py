@@ -68,7 +68,8 @@ class Criterion:
             return f"{self.name}: not judged ({self.note})"
         rel = ("<" if self.op == ">=" else ">") if not self.passed else self.op
         note = f"{self.note}; " if self.note else ""
-        return f"{self.name} {m} {rel} {_num(self.limit)} ({note}{self.flag} sets the limit)"
+        sets = f"{self.flag} sets the limit" if self.flag else "no flag relaxes it"
+        return f"{self.name} {m} {rel} {_num(self.limit)} ({note}{sets})"
 
 
 @dataclass
@@ -104,20 +105,39 @@ def _num(v) -> str:
     return str(v)
 
 
+def _finite(v) -> bool:
+    """A real, finite number (not None, NaN or inf): the only kind a criterion can pass on."""
+    try:
+        return v is not None and not isinstance(v, bool) and math.isfinite(v)
+    except TypeError:
+        return False
+
+
 def _le(measured, limit) -> bool:
-    """measured <= limit, false for a missing or nan figure (fail closed)."""
-    return measured is not None and not (isinstance(measured, float) and math.isnan(measured)) and measured <= limit
+    """measured <= limit, false for a missing, NaN or infinite figure (fail closed)."""
+    return _finite(measured) and measured <= limit
+
+
+def _ge(measured, limit) -> bool:
+    """measured >= limit, false for a missing, NaN or infinite figure (fail closed)."""
+    return _finite(measured) and measured >= limit
 
 
 def judge(c: VerdictCriteria, *, steps: int, answered: int, misses: int, rms_m: float | None,
           max_m: float | None, realtime: bool, board: str | None, step_cycles_max: float | None,
-          cycles_per_period: float | None) -> Verdict:
-    """The verdict of a session from its figures (the one place it is decided)."""
+          cycles_per_period: float | None, nonfinite: tuple[int, str | None] = (0, None)) -> Verdict:
+    """The verdict of a session from its figures (the one place it is decided).
+
+    ``nonfinite``: (count, where the first came from) of the NaN or inf torques the firmware
+    replied or the float64 twin computed: any one fails the session, whatever the flags."""
     frac = answered / steps if steps else 0.0
+    n_bad, first_bad = nonfinite
     out = [
-        Criterion("steps", "--min-steps", steps, c.min_steps, ">=", steps >= c.min_steps),
+        Criterion("nonfinite_torques", "", n_bad, 0, "<=", n_bad == 0,
+                  f"first: {first_bad}" if n_bad else "every torque a finite number"),
+        Criterion("steps", "--min-steps", steps, c.min_steps, ">=", _ge(steps, c.min_steps)),
         Criterion("reply_fraction", "--min-reply-fraction", frac, c.min_reply_fraction, ">=",
-                  steps > 0 and frac >= c.min_reply_fraction, f"{answered} of {steps} frames answered"),
+                  steps > 0 and _ge(frac, c.min_reply_fraction), f"{answered} of {steps} frames answered"),
         Criterion("rms_position_error_m", "--max-rms-error", rms_m, c.max_rms_position_error_m, "<=",
                   _le(rms_m, c.max_rms_position_error_m)),
         Criterion("max_position_error_m", "--max-position-error", max_m, c.max_position_error_m, "<=",
@@ -134,6 +154,8 @@ def judge(c: VerdictCriteria, *, steps: int, answered: int, misses: int, rms_m: 
                              "lockstep: the schedule waits for the firmware"))
     if board == "avr":
         frac_p = (step_cycles_max / cycles_per_period) if step_cycles_max is not None and cycles_per_period else None
+        if frac_p is not None and not _finite(cycles_per_period):
+            frac_p = math.nan                 # x / inf is 0: a budget that could not be measured must not pass
         out.append(Criterion("step_period_fraction", "--max-step-period-fraction", frac_p,
                              c.max_step_period_fraction, "<=", _le(frac_p, c.max_step_period_fraction),
                              "longest firmware step over the control period" if frac_p is not None
