@@ -24,7 +24,7 @@ def built():
 
 
 def _section_headers(elf):
-    out = subprocess.run(["avr-objdump", "-h", str(elf)], check=True, capture_output=True, text=True).stdout
+    out = subprocess.run(["avr-objdump", "-h", str(elf)], check=True, capture_output=True, text=True, timeout=120).stdout
     rows = {}
     for m in re.finditer(r"^\s*\d+\s+(\.\S+)\s+([0-9a-f]+)\s+([0-9a-f]+)\s+([0-9a-f]+)", out, re.M):
         rows[m.group(1)] = dict(size=int(m.group(2), 16), vma=int(m.group(3), 16), lma=int(m.group(4), 16))
@@ -56,7 +56,7 @@ def test_static_sram_within_budget(built):
 
 def test_sizes_target_passes(built):
     proc = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware"), f"BUILD={BUILD}", f"PYTHON={sys.executable}", "sizes"],
-                          capture_output=True, text=True)
+                          capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "static SRAM" in proc.stdout
 
@@ -76,7 +76,7 @@ def test_generator_rejects_a_bad_default(tmp_path):
     bad.write_text('[[param]]\nname = "X"\ndefault = 5.0\nmin = 0.0\nmax = 1.0\n')
     proc = subprocess.run([str(ROOT / ".venv" / "bin" / "python"), str(ROOT / "tools" / "gen_params.py"), "params",
                            "--toml", str(bad), "--dialect", str(DIALECT_XML), "--out", str(tmp_path / "h.h")],
-                          capture_output=True, text=True)
+                          capture_output=True, text=True, timeout=600)
     assert proc.returncode == 1
     assert "X default 5.0 outside [0.0, 1.0]" in proc.stderr
 
@@ -91,13 +91,13 @@ def test_fault_variant_builds_elsewhere_with_another_build_id(built, tmp_path):
 
 def test_unknown_variant_is_refused(tmp_path):
     proc = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware"), f"BUILD={tmp_path}", "VARIANT=bogus", "host"],
-                          capture_output=True, text=True)
+                          capture_output=True, text=True, timeout=600)
     assert proc.returncode != 0
     assert "unknown VARIANT 'bogus'" in proc.stderr
 
 
 def _symbols(elf):
-    out = subprocess.run(["avr-nm", str(elf)], check=True, capture_output=True, text=True).stdout
+    out = subprocess.run(["avr-nm", str(elf)], check=True, capture_output=True, text=True, timeout=120).stdout
     return {parts[2]: (int(parts[0], 16), parts[1]) for parts in (line.split() for line in out.splitlines())
             if len(parts) == 3}
 
@@ -115,7 +115,7 @@ def test_near_tables_below_64k_and_the_sine_table_far(built):
 def test_the_board_links_its_own_float_add_and_mul(built):
     """__addsf3 / __mulsf3 come from boards/avr/fast_float.S, not avr-libc's wrappers (whose code would sit in
     front of __addsf3x): the fast routines are longer than avr-libc's 8-byte wrappers."""
-    out = subprocess.run(["avr-nm", "-S", str(built)], check=True, capture_output=True, text=True).stdout
+    out = subprocess.run(["avr-nm", "-S", str(built)], check=True, capture_output=True, text=True, timeout=120).stdout
     sizes = {p[3]: int(p[1], 16) for p in (line.split() for line in out.splitlines()) if len(p) == 4}
     assert sizes.get("__addsf3", 0) > 64 and sizes.get("__mulsf3", 0) > 64, sizes
 
@@ -126,6 +126,6 @@ def test_sine_table_generator_rejects_an_encoding_it_cannot_tabulate(tmp_path):
     assert "HEADING_LSB_PER_TURN = 65536" in text
     toml.write_text(text.replace("HEADING_LSB_PER_TURN = 65536", "HEADING_LSB_PER_TURN = 10000"))
     proc = subprocess.run([str(ROOT / ".venv" / "bin" / "python"), str(ROOT / "tools" / "gen_params.py"), "sin-table",
-                           "--toml", str(toml), "--out", str(tmp_path / "s.h")], capture_output=True, text=True)
+                           "--toml", str(toml), "--out", str(tmp_path / "s.h")], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 1
     assert "HEADING_LSB_PER_TURN = 10000" in proc.stderr and not (tmp_path / "s.h").exists()

@@ -27,7 +27,7 @@ def compile_check(link_cpp: Path, exe: Path) -> Path:
     subprocess.run([cxx, "-O2", "-std=gnu++14", "-Wall", "-Wextra", "-Werror", "-Wno-address-of-packed-member",
                     f"-DLINK_CPP=\"{link_cpp}\"", "-I", str(CORE), "-I", str(ROOT / "build" / "gen" / "c"),
                     "-I", str(ROOT / "build" / "host"), str(PROGRAM), str(CORE / "signing.cpp"), "-o", str(exe)],
-                   check=True)
+                   check=True, timeout=600)
     return exe
 
 

@@ -21,7 +21,7 @@ LINE = re.compile(r"\s+([0-9a-f]+):\s+((?:[0-9a-f]{2} )+)\s*(\S+)")
 
 
 def instructions(elf):
-    out = subprocess.run(["avr-objdump", "-d", str(elf)], capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(["avr-objdump", "-d", str(elf)], capture_output=True, text=True, check=True, timeout=120).stdout
     for line in out.splitlines():
         m = LINE.match(line)
         if m:

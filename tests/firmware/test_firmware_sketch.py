@@ -22,7 +22,7 @@ def sketch_elf():
 
 
 def test_sketch_builds_against_the_arduino_core(sketch_elf):
-    out = subprocess.run(["avr-nm", str(sketch_elf)], check=True, capture_output=True, text=True).stdout
+    out = subprocess.run(["avr-nm", str(sketch_elf)], check=True, capture_output=True, text=True, timeout=120).stdout
     syms = {line.split()[-1]: line.split()[-2] for line in out.splitlines() if len(line.split()) >= 2}
     # Arduino's wiring.c is linked (its Timer0 overflow ISR counts millis), and its main() runs the sketch
     assert "timer0_millis" in syms and "__vector_23" in syms and syms.get("main") == "T"

@@ -42,8 +42,8 @@ def heading_sincos() -> np.ndarray:
     (OUT / "probe.cpp").write_text(PROBE)
     exe = OUT / "probe"
     subprocess.run([cxx, "-O2", "-std=gnu++14", "-ffp-contract=off", "-fno-fast-math", "-I", str(CORE), "-I", str(GEN),
-                    str(OUT / "probe.cpp"), str(CORE / "trig_table.cpp"), "-o", str(exe)], check=True)
-    out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
+                    str(OUT / "probe.cpp"), str(CORE / "trig_table.cpp"), "-o", str(exe)], check=True, timeout=600)
+    out = subprocess.run([str(exe)], check=True, capture_output=True, text=True, timeout=600).stdout
     return np.array([[float(v) for v in line.split()] for line in out.splitlines()], dtype=np.float32)
 
 

@@ -85,7 +85,7 @@ def test_fuzzer_runs_clean_and_reaches_the_param_and_reset_handlers():
     if shutil.which("clang++") is None:
         pytest.fail("clang++ is missing: apt-get install -y --no-install-recommends clang libclang-rt-14-dev")
     seconds = os.environ.get("HIL_FUZZ_SECONDS", "30")
-    proc = subprocess.run([str(FUZZ_SH), seconds], cwd=ROOT, capture_output=True, text=True)
+    proc = subprocess.run([str(FUZZ_SH), seconds], cwd=ROOT, capture_output=True, text=True, timeout=600)
     tail = "\n".join((proc.stdout + proc.stderr).splitlines()[-60:])
     assert proc.returncode == 0, f"tools/fuzz.sh {seconds} failed:\n{tail}"
     for folder in ARTIFACTS:

@@ -36,7 +36,7 @@ def build_firmware(build: Path = BUILD, *targets: str, extra: tuple[str, ...] = 
     python = PYTHON if PYTHON.exists() else Path(sys.executable)
     cmd = ["make", "-s", "-C", str(ROOT / "firmware"), f"BUILD={build}", f"PYTHON={python}",
            *extra, *(targets or ("avr", "host"))]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     if proc.returncode != 0:
         raise FirmwareTestError(f"firmware build failed ({' '.join(cmd)}):\n{proc.stdout}\n{proc.stderr}")
 
@@ -111,7 +111,7 @@ class HostFirmware:
             return self.proc.wait(timeout=REPLY_TIMEOUT_S)
         except subprocess.TimeoutExpired:
             self.proc.kill()
-            self.proc.wait()
+            self.proc.wait(timeout=60)
             raise FirmwareTestError("host firmware did not exit after the pty was closed")
 
 

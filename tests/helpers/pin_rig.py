@@ -20,9 +20,9 @@ def build_pin_rig(out_dir: Path) -> Path:
     build_firmware(BUILD, "robot-drivers")
     exe = out_dir / "pin_rig"
     flags = subprocess.run(["pkg-config", "--cflags", "--libs", "simavr"], capture_output=True, text=True,
-                           check=True).stdout.split()
+                           check=True, timeout=120).stdout.split()
     proc = subprocess.run(["cc", "-O2", "-Wall", "-o", str(exe), str(PROGRAMS / "pin_rig.c"), *flags, "-lelf"],
-                          capture_output=True, text=True)
+                          capture_output=True, text=True, timeout=600)
     if proc.returncode != 0:
         raise FirmwareTestError(f"pin_rig did not build:\n{proc.stderr}")
     return exe
@@ -31,7 +31,7 @@ def build_pin_rig(out_dir: Path) -> Path:
 def symbols(elf: Path) -> dict[str, int]:
     """Data-space addresses of the ELF's SRAM symbols (avr-nm, 0x800000 stripped)."""
     out = subprocess.run([shutil.which("avr-nm") or "avr-nm", str(elf)], capture_output=True, text=True,
-                         check=True).stdout
+                         check=True, timeout=120).stdout
     syms = {}
     for line in out.splitlines():
         parts = line.split()

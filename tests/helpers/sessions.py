@@ -24,4 +24,4 @@ def record_sim_session(folder: Path, avr_elf: Path, duration_s: float) -> Path:
 def hil(*args, preexec_fn=None) -> subprocess.CompletedProcess:
     """``python -m hil ARGS`` from the checkout, output captured."""
     return subprocess.run([sys.executable, "-m", "hil", *map(str, args)], capture_output=True, text=True, cwd=ROOT,
-                          preexec_fn=preexec_fn)
+                          preexec_fn=preexec_fn, timeout=600)

@@ -74,7 +74,7 @@ def test_heartbeats_are_one_second_of_emulated_time_apart():
 
 
 def test_stack_high_water_seen_from_outside():
-    nm = subprocess.run(["avr-nm", str(FIRMWARE_ELF)], capture_output=True, text=True, check=True).stdout
+    nm = subprocess.run(["avr-nm", str(FIRMWARE_ELF)], capture_output=True, text=True, check=True, timeout=120).stdout
     symbols = {p[2]: int(p[0], 16) for p in (line.split() for line in nm.splitlines()) if len(p) == 3}
     lo = symbols["__heap_start"] & 0xFFFF
     with SimavrLink(FIRMWARE_ELF) as link:

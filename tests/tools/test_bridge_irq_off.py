@@ -19,7 +19,7 @@ def built():
 
 
 def _main_range() -> tuple[int, int]:
-    out = subprocess.run(["avr-nm", "-S", str(FW)], capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(["avr-nm", "-S", str(FW)], capture_output=True, text=True, check=True, timeout=120).stdout
     for line in out.splitlines():
         p = line.split()
         if len(p) == 4 and p[3] == "main":

@@ -351,6 +351,6 @@ def test_pin_traffic_is_deterministic():
 
 
 def test_bad_pin_configuration_is_a_protocol_error():
-    proc = subprocess.run([str(make_bridge()), str(PINS_FW)], input=b"G\x03\x00iZ9", capture_output=True)
+    proc = subprocess.run([str(make_bridge()), str(PINS_FW)], input=b"G\x03\x00iZ9", capture_output=True, timeout=600)
     assert proc.returncode == 3
     assert b"bad pin input record" in proc.stderr

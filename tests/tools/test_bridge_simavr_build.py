@@ -28,7 +28,7 @@ PROFILE_NS = 2 * NS_PER_S      # the part replayed with --profile (one instructi
 
 
 def version(binary: Path) -> str:
-    return subprocess.run([str(binary), "--version"], capture_output=True, text=True, check=True).stdout.strip()
+    return subprocess.run([str(binary), "--version"], capture_output=True, text=True, check=True, timeout=120).stdout.strip()
 
 
 def replay(cfg: BridgeConfig, tx: list[tuple[int, bytes]]) -> list[tuple]:
@@ -54,7 +54,7 @@ def bridges():
 
 def test_the_two_bridges_link_different_libraries(bridges):
     own, debian = bridges
-    linked = {b: subprocess.run(["ldd", str(b)], capture_output=True, text=True, check=True).stdout
+    linked = {b: subprocess.run(["ldd", str(b)], capture_output=True, text=True, check=True, timeout=120).stdout
               for b in bridges}
     assert "libsimavr.so" not in linked[own]         # static: the source build
     assert "libsimavr.so" in linked[debian]

@@ -62,7 +62,7 @@ def dask_address(tmp_path_factory):
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 p.kill()
-                p.wait()
+                p.wait(timeout=60)
         logs.close()
 
 

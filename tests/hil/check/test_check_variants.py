@@ -127,7 +127,7 @@ def test_firmware_that_hangs_fails_on_the_frames_it_left_unanswered(variant_elfs
 
 def hil_cli(*args):
     return subprocess.run([str(ROOT / ".venv" / "bin" / "python"), "-m", "hil", *map(str, args)],
-                          capture_output=True, text=True, cwd=ROOT)
+                          capture_output=True, text=True, cwd=ROOT, timeout=600)
 
 
 def test_changed_gain_is_a_numerics_regression(variant_elfs, golden):

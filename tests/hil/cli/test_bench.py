@@ -161,7 +161,7 @@ def build_ops_firmware(tmp_path: Path, irq: bool) -> Path:
     src.write_text(OPS_FIRMWARE)
     elf = tmp_path / f"ops{'_irq' if irq else ''}.elf"
     cmd = ["avr-gcc", "-mmcu=atmega2560", "-Os", "-o", str(elf), str(src), "-lm"] + (["-DWITH_IRQ"] if irq else [])
-    done = subprocess.run(cmd, capture_output=True, text=True)
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     return elf
 

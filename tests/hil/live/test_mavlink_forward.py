@@ -66,7 +66,7 @@ def test_mavutil_receives_the_forwarded_firmware_stream(tmp_path, avr_elf, capsy
         seen = json.loads(listener.stdout.readline())
     finally:
         listener.kill()
-        listener.wait()
+        listener.wait(timeout=60)
     recorded = [m["time_us"] for _, _, _, m in open_recording(rec).iter_messages(["/mavlink/rx/HIL_ACTUATOR"])]
     assert session.forwarder.dropped == 0 and session.forwarder.datagrams > 0
     assert seen == recorded and len(seen) >= 45

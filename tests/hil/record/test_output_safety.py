@@ -79,7 +79,7 @@ FAILING_RUNS = {
 def test_a_failing_run_never_replaces_the_existing_recording(name, existing, tmp_path, avr_elf, host_binary):
     x, before = existing
     key = tmp_path / "k.key"
-    subprocess.run([PY, "-m", "hil.signing", "keygen", str(key)], cwd=ROOT, check=True, capture_output=True)
+    subprocess.run([PY, "-m", "hil.signing", "keygen", str(key)], cwd=ROOT, check=True, capture_output=True, timeout=120)
     extra, words, kept = FAILING_RUNS[name]
     echo = ROOT / "build" / "tools" / "testfw_echo.elf"
     extra = [a.format(echo=echo, key=key) for a in extra]

@@ -23,7 +23,7 @@ def recording(tmp_path_factory, avr_elf):
 
 def test_plot_cli_writes_every_figure(recording, tmp_path):
     proc = subprocess.run([str(ROOT / ".venv" / "bin" / "python"), "-m", "hil", "plot", str(recording),
-                           "--out", str(tmp_path / "cli")], capture_output=True, text=True, cwd=ROOT)
+                           "--out", str(tmp_path / "cli")], capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert proc.returncode == 0, proc.stderr
     paths = [Path(line) for line in proc.stdout.split()]
     assert {p.name for p in paths} == FIGURES
