@@ -15,13 +15,31 @@ from hil.session import Session, SessionConfig
 from helpers.sessions import hil, record_sim_session
 
 ROOT = Path(__file__).resolve().parents[3]
-
-
+GOLDEN = ROOT / "recordings" / "golden"
 
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory, avr_elf):
     return record_sim_session(tmp_path_factory.mktemp("chk"), avr_elf, duration_s=3.0)
+
+
+@pytest.fixture(scope="module")
+def golden_like(tmp_path_factory, avr_elf):
+    """A fresh 3 s session of the rect-ah2 golden's configuration: checked against the golden (an
+    independent baseline, recorded by another run), never against itself."""
+    path = tmp_path_factory.mktemp("chk_golden") / "rect-ah2-3s.mcap"
+    Session(SessionConfig(target="sim", scenario="rect", controller="ah2", uncertainty=0.2, variation="const",
+                          seed=1, duration_s=3.0, record=path, elf=avr_elf)).run()
+    return path
+
+
+def _tolerances(tmp_path, old: str, new: str) -> Path:
+    """hil/tolerances.toml with one line changed (the line must be there)."""
+    text = (ROOT / "hil" / "tolerances.toml").read_text()
+    assert old in text, old
+    out = tmp_path / "tol.toml"
+    out.write_text(text.replace(old, new, 1))
+    return out
 
 
 def test_ulp_distance_counts_float32_steps():
@@ -34,13 +52,41 @@ def test_ulp_distance_counts_float32_steps():
     assert ulp_distance([tiny], [-float(tiny)])[0] == 2          # across zero
 
 
-def test_recording_against_itself_passes_all_but_budget(recording):
-    rep = run_check(CheckConfig(file=recording, baseline=recording))
+def test_recording_against_the_golden_passes_every_check(golden_like):
+    rep = run_check(CheckConfig(file=golden_like, baseline=GOLDEN / "rect-ah2.mcap", until_s=3.0))
+    assert rep.exit_code == 0 and rep.reasons() == [], [(i.name, i.value, i.limit) for i in rep.failed]
     assert set(rep.reasons()) <= {"budget"}
     names = {i.name for i in rep.items}
     assert {"numerics.torque.ulp_p99", "numerics.lambda_hat.growth", "timing.step_cycles_p99_vs_baseline",
             "resources.stack_high_water_vs_baseline", "tracking.rms_position_error_m_vs_baseline"} <= names
     assert rep.figures["resources"]["flash_bytes"] > 10_000      # avr-size of the recording's ELF
+
+
+@pytest.mark.parametrize("key", ["flash_bytes", "sram_static_bytes"])
+def test_a_build_over_its_resource_limit_fails_and_one_at_it_passes(golden_like, tmp_path, key):
+    """The limit is compared with what the build measures: one byte under it fails, exactly at it passes."""
+    used = run_check(CheckConfig(file=golden_like)).figures["resources"][key]
+    limit = {"flash_bytes": "flash_bytes = 253952", "sram_static_bytes": "sram_static_bytes = 4096"}[key]
+    under = run_check(CheckConfig(file=golden_like, tolerances=_tolerances(tmp_path, limit, f"{key} = {used - 1}")))
+    assert [i.name for i in under.failed] == [f"resources.{key}"] and under.exit_code == 1
+    at = run_check(CheckConfig(file=golden_like, tolerances=_tolerances(tmp_path, limit, f"{key} = {used}")))
+    assert at.exit_code == 0, [(i.name, i.value, i.limit) for i in at.failed]
+
+
+def test_error_growth_beyond_its_ratio_fails(golden_like, tmp_path):
+    tol = _tolerances(tmp_path, "growth_ratio = 10.0\ngrowth_floor = 5.0e-5",
+                      "growth_ratio = 1.0e-9\ngrowth_floor = 1.0e-12")
+    rep = run_check(CheckConfig(file=golden_like, tolerances=tol))
+    assert "numerics.lambda_hat.growth" in [i.name for i in rep.failed] and rep.exit_code == 1
+
+
+@pytest.mark.parametrize("other, key", [("field-ah2", "scenario"), ("rect-h2", "controller")])
+def test_a_baseline_of_another_scenario_or_controller_is_refused(golden_like, other, key):
+    want = {"scenario": "field", "controller": "h2"}[key]
+    with pytest.raises(CheckError, match=f"the baseline's {key} is {want}, the recording's"):
+        run_check(CheckConfig(file=golden_like, baseline=GOLDEN / f"{other}.mcap"))
+    proc = hil("check", golden_like, "--baseline", GOLDEN / f"{other}.mcap")
+    assert proc.returncode == 2 and f"the baseline's {key} is {want}" in proc.stderr
 
 
 def test_tighter_tolerances_make_it_fail(recording, tmp_path):
@@ -52,11 +98,11 @@ def test_tighter_tolerances_make_it_fail(recording, tmp_path):
     assert rep.exit_code == 1
 
 
-def test_json_and_junit(recording, tmp_path):
+def test_json_and_junit(golden_like, tmp_path):
     junit = tmp_path / "out.xml"
-    proc = hil("check", recording, "--baseline", recording, "--json", "--junit", junit)
+    proc = hil("check", golden_like, "--baseline", GOLDEN / "rect-ah2.mcap", "--until", "3", "--json", "--junit", junit)
     report = json.loads(proc.stdout)
-    assert proc.returncode == report["exit_code"]
+    assert proc.returncode == report["exit_code"] == 0, proc.stderr
     assert report["tolerances_version"] == Tolerances.load().version
     suite = ET.parse(junit).getroot().find("testsuite")
     assert int(suite.get("tests")) == len(report["items"]) == len(suite.findall("testcase"))

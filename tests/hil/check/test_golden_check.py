@@ -32,11 +32,25 @@ def test_golden_file_is_small_and_complete(name):
 def test_fresh_build_passes_against_golden(name, until_s, avr_elf):
     golden = GOLDEN_DIR / f"{name}.mcap"
     rep = run_check(CheckConfig(file=golden, firmware=avr_elf, baseline=golden, until_s=until_s))
-    groups = rep.reasons()
-    if groups == ["budget"]:
-        over = ", ".join(f"{i.name} {i.value:.0f} > {i.limit:.0f}" for i in rep.failed)
-        pytest.xfail(f"the firmware is over the issue's cycle budget ({over}); everything else passes")
+    # no allowance: a build over the cycle budget is a failure here (it was an imperative xfail)
     assert rep.exit_code == 0, [(i.name, i.value, i.limit) for i in rep.failed]
+    assert rep.reasons() == []
+
+
+def test_a_build_over_the_cycle_budget_fails_the_golden_check(avr_elf, tmp_path):
+    """The same replay with the 100 Hz step budget set one cycle under the fresh build's largest step:
+    exit 1, for the budget alone (what the removed xfail used to turn into a pass)."""
+    golden = GOLDEN_DIR / "rect-ah2.mcap"
+    rep = run_check(CheckConfig(file=golden, firmware=avr_elf, baseline=golden, until_s=4.0))
+    worst = rep.figures["timing"]["step_cycles_max"]
+    text = (ROOT / "hil" / "tolerances.toml").read_text()
+    old = '[timing.budget."100"]\nstep_cycles = 20000'
+    assert old in text
+    tight = tmp_path / "tight.toml"
+    tight.write_text(text.replace(old, f'[timing.budget."100"]\nstep_cycles = {worst - 1}', 1))
+    over = run_check(CheckConfig(file=golden, firmware=avr_elf, baseline=golden, until_s=4.0, tolerances=tight))
+    assert over.exit_code == 1 and over.reasons() == ["budget"]
+    assert [i.name for i in over.failed] == ["budget.step_cycles"]
 
 
 def test_robot_profile_step_is_judged_against_the_budget(avr_elf):
