@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
+from helpers.waits import wait_s
+
 ROOT = Path(__file__).resolve().parents[2]
 BUILD = ROOT / "build"
 PYTHON = ROOT / ".venv" / "bin" / "python"
@@ -24,7 +26,7 @@ HOST_LIB = BUILD / "host" / "libmecanum_core.so"
 if str(ROOT) not in sys.path:  # plant/ and hil/ import from the checkout even if not pip-installed
     sys.path.insert(0, str(ROOT))
 RIG_SYSID, RIG_COMPID = 255, 190
-REPLY_TIMEOUT_S = 5.0  # a safety net against hangs, not a speed requirement
+REPLY_TIMEOUT_S = wait_s(30.0)  # a safety net against hangs, not a speed requirement (scaled in helpers.waits)
 
 
 class FirmwareTestError(AssertionError):
@@ -81,6 +83,25 @@ class HostFirmware:
             if data:
                 out.extend(m for m in (self.mav.parse_buffer(data) or []) if m.get_type() != "BAD_DATA")
         return out
+
+    def until(self, msg_type: str, predicate=lambda m: True, timeout_s: float = REPLY_TIMEOUT_S) -> tuple[list, object]:
+        """(every message that came before it, the first message of msg_type satisfying predicate); what came
+        after it is kept for later. The firmware answers its input in order, so a reply to anything sent
+        before the awaited request is in the first list: a negative check bounded by an answer, not a clock."""
+        end = time.monotonic() + timeout_s
+        before = []
+        while time.monotonic() < end:
+            for i, m in enumerate(self.pending):
+                if m.get_type() == msg_type and predicate(m):
+                    self.pending = self.pending[i + 1:]
+                    return before, m
+                before.append(m)
+            self.pending = []
+            data = self.port.read(4096)
+            if data:
+                self.pending = [m for m in (self.mav.parse_buffer(data) or []) if m.get_type() != "BAD_DATA"]
+        self.pending = before
+        raise FirmwareTestError(f"no {msg_type} from the firmware within {timeout_s} s")
 
     def wait_for(self, msg_type: str, predicate=lambda m: True, timeout_s: float = REPLY_TIMEOUT_S):
         """The first message of msg_type satisfying predicate; other messages are kept for later."""

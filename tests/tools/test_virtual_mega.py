@@ -22,6 +22,7 @@ from hil.board.image import BOOT_START, hex_bytes
 from hil.record.info import info
 
 from conftest import BUILD, ROOT, require
+from helpers.waits import wait_s
 
 FIRMWARE_HEX = BUILD / "avr" / "mecanum_hil.hex"
 SLOW_READER_HEX = BUILD / "tools" / "testfw_slow_reader.hex"
@@ -59,8 +60,8 @@ def make_board(tmp_path, board_dir):
 
 
 def hil(*args, timeout=120):
-    return subprocess.run([sys.executable, "-m", "hil", *args], capture_output=True, text=True, timeout=timeout,
-                          cwd=ROOT)
+    return subprocess.run([sys.executable, "-m", "hil", *args], capture_output=True, text=True,
+                          timeout=wait_s(timeout), cwd=ROOT)
 
 
 def board_log(tmp_path) -> str:
@@ -246,14 +247,20 @@ def test_session_over_the_rfc2217_front_resets_with_the_rigs_dtr_pulse(make_boar
     from hil.board.rfc2217_front import Rfc2217Front
     from hil.session import Session, SessionConfig
 
+    from hil.session import VerdictCriteria
+
     board = make_board()
     front = Rfc2217Front(board.port, on_reset=lambda line: board.command("dtr")).start()
+    # a test of the reset, not of real-time speed: on a loaded machine the rig can pause past deadlines
+    # (6 of 100 failed the default 5 % once), so the real-time criteria are open and the reset is judged
+    anytime = VerdictCriteria(min_reply_fraction=0.0, max_deadline_miss_fraction=1.0)
     try:
         res = Session(SessionConfig(target=front.url, scenario="rect", controller="h2", duration_s=1.0,
-                                    realtime=True)).run()
+                                    realtime=True, verdict=anytime)).run()
     finally:
         front.stop()
     assert res.ok and res.identity["board"] == "avr" and res.timing["steps"] == 100
+    assert res.timing["replies"] > 0                          # the application answered after the pulse
     st = board.status()
     assert st["last_reset"] == "DTR" and st["resets"] >= 2     # the front's open, then the rig's pulse
 

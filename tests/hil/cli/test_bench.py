@@ -85,6 +85,36 @@ def test_float_ops_add_up_to_the_floor(quick):
     assert quick["step_cycles_floor"] < quick["float_cycles_avr_libc"]
 
 
+def elf_section_sizes(elf: Path) -> dict:
+    """Section name -> size, read from the ELF32 section headers here (not through avr-size, as the bench is)."""
+    import struct
+
+    data = elf.read_bytes()
+    assert data[:4] == b"\x7fELF" and data[4] == 1 and data[5] == 1       # 32-bit, little-endian
+    shoff, = struct.unpack_from("<I", data, 0x20)
+    shentsize, shnum, shstrndx = struct.unpack_from("<HHH", data, 0x2E)
+    headers = [struct.unpack_from("<IIIIIIIIII", data, shoff + i * shentsize) for i in range(shnum)]
+    names_off = headers[shstrndx][4]
+    out = {}
+    for h in headers:
+        start = names_off + h[0]
+        out[data[start:data.index(b"\0", start)].decode()] = h[5]
+    return out
+
+
+def test_figures_agree_with_independent_measures(quick, avr_elf):
+    """Each expected value comes from elsewhere than the bench's own formula: the ELF's section headers,
+    the ATmega2560's 16 MHz at 100 Hz (160,000 cycles a period), and a doubled baud rate."""
+    sec = elf_section_sizes(avr_elf)
+    assert quick["flash_bytes"] == sec[".text"] + sec[".data"]
+    assert quick["sram_static_bytes"] == sec[".data"] + sec[".bss"] + sec.get(".noinit", 0)
+    assert quick["cpu_load"] == pytest.approx(quick["busy_cycles_per_step"] / 160_000, rel=1e-9)
+    assert quick["link_utilization_500000"] == pytest.approx(2 * quick["link_utilization_1000000"], rel=1e-9)
+    # 8N1: 10 bits a byte; the busier way's bytes per step at the 500,000 baud default, 100 Hz
+    busier = max(quick["link_bytes_per_step_tx"], quick["link_bytes_per_step_rx"])
+    assert quick["link_utilization"] == pytest.approx(busier * 10 * 100 / 500_000, rel=1e-9)
+
+
 def test_replay_reproduces_the_session_exactly(quick):
     assert quick["replay_identical_fraction"] == 1.0
     assert quick["stack_high_water_painted_bytes"] >= quick["stack_high_water_bytes"] > 0
@@ -98,6 +128,7 @@ def test_baseline_gives_ratios(quick, tmp_path, capsys):
     figures = out["baseline"]["figures"]
     assert set(NUMERIC_KEYS) <= set(figures)
     assert figures["flash_bytes"]["ratio"] == pytest.approx(out["flash_bytes"] / base["flash_bytes"])
+    assert figures["flash_bytes"]["ratio"] == pytest.approx(2.0, abs=2 / base["flash_bytes"])   # half the flash
     assert figures["flash_bytes"]["verdict"] == "worse"          # twice the flash is worse
     assert figures["sram_static_bytes"]["verdict"] == "same"
 

@@ -46,6 +46,20 @@ def counters(board, signer):
     return board.wait_for("HIL_TELEMETRY").rejected
 
 
+def answered_before(board, signer) -> tuple[list, int]:
+    """(every message the firmware sent before answering a signed HIL_RESET sent now, its rejected count).
+
+    The firmware handles its input in order, so the answer to anything sent before is in the list: "nothing
+    came back" is bounded by that reply, not by a wall-clock wait that a loaded machine passes vacuously."""
+    send(board, board.mav.hil_reset_encode([0.0, 0.0, 0.0], 0), signer)
+    before, telemetry = board.until("HIL_TELEMETRY")
+    return before, telemetry.rejected
+
+
+def types(messages) -> set:
+    return {m.get_type() for m in messages}
+
+
 def test_signed_param_set_is_acknowledged(fw):
     board, key = fw
     signer = MessageSigner(key)
@@ -60,6 +74,9 @@ def test_unsigned_changes_are_rejected_and_counted(fw):
     before = counters(board, signer)
     send(board, board.mav.param_set_encode(1, 1, b"TELEM_DIV", 7.0, 9))
     send(board, board.mav.hil_reset_encode([1.0, 2.0, 0.5], 0))
+    earlier, rejected = answered_before(board, signer)
+    assert "PARAM_VALUE" not in types(earlier) and "HIL_TELEMETRY" not in types(earlier)
+    assert rejected == before + 2           # the first telemetry is the signed reset's: both unsigned were refused
     assert not [m for m in board.messages(0.3) if m.get_type() in ("PARAM_VALUE", "HIL_TELEMETRY")]
     assert counters(board, signer) == before + 2
     # the unsigned PARAM_SET changed nothing
@@ -79,6 +96,8 @@ def test_wrong_key_and_replay_are_rejected(fw):
     board.port.write(data)
     assert board.wait_for("PARAM_VALUE").param_value == 4.0
     board.port.write(data)                 # the same signed frame again: a replay
+    earlier, rejected = answered_before(board, signer)
+    assert "PARAM_VALUE" not in types(earlier) and rejected == before + 2
     assert not [m for m in board.messages(0.3) if m.get_type() == "PARAM_VALUE"]
     assert counters(board, signer) == before + 2
 
@@ -93,8 +112,10 @@ def test_a_frame_stamped_a_year_ahead_does_not_lock_the_rig_out(fw):
     before = counters(board, signer)                     # a signed HIL_RESET: the clock starts
     board.mav.signing.timestamp = signing_timestamp() + 365 * 24 * 3600 * 100_000
     send(board, board.mav.param_set_encode(1, 1, b"TELEM_DIV", 9.0, 9), signer)
-    assert not [m for m in board.messages(0.3) if m.get_type() == "PARAM_VALUE"]
     board.mav.signing.timestamp = signing_timestamp()    # the rig's clock is right again
+    earlier, rejected = answered_before(board, signer)   # a signed reset stamped with the true time: answered
+    assert "PARAM_VALUE" not in types(earlier) and rejected == before + 1
+    assert not [m for m in board.messages(0.3) if m.get_type() == "PARAM_VALUE"]
     send(board, board.mav.param_set_encode(1, 1, b"TELEM_DIV", 6.0, 9), signer)
     pv = board.wait_for("PARAM_VALUE")
     assert pv.param_value == 6.0 and pv.param_index != REJECTED_INDEX
@@ -109,6 +130,8 @@ def test_signed_frames_that_need_no_signature_are_dropped(fw):
     before = counters(board, signer)
     send(board, board.mav.heartbeat_encode(6, 8, 0, 0, 4), signer)
     send(board, board.mav.heartbeat_encode(6, 8, 0, 0, 4), MessageSigner(os.urandom(KEY_LEN)))
+    earlier, rejected = answered_before(board, signer)
+    assert "HIL_FIRMWARE_INFO" not in types(earlier) and rejected == before + 2
     assert not [m for m in board.messages(0.3) if m.get_type() == "HIL_FIRMWARE_INFO"]
     assert counters(board, signer) == before + 2
     send(board, board.mav.heartbeat_encode(6, 8, 0, 0, 4))          # unsigned: answered

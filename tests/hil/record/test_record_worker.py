@@ -4,12 +4,14 @@ and a session recorded through it writes the same messages, in the same order, a
 from __future__ import annotations
 
 import threading
+import time
 
 import pytest
 
 from hil.record import Recorder, open_recording
 from hil.record.errors import RecordingError
 from hil.record.worker import Posted, RecordingWorker
+from helpers.waits import wait_s
 
 
 def test_calls_run_in_posted_order_on_another_thread():
@@ -56,13 +58,21 @@ def test_the_queue_holds_the_loop_back_when_the_writer_is_behind():
     worker.hand_over()                    # taken by the thread, which now waits on the gate
     worker.post(lambda: None)
     worker.hand_over()                    # the one queue slot
-    blocked = threading.Thread(target=lambda: (worker.post(lambda: None), worker.hand_over()))
+    returned = threading.Event()
+    blocked = threading.Thread(target=lambda: (worker.post(lambda: None), worker.hand_over(), returned.set()))
     blocked.start()
+    # not "still running after 0.3 s" (true of a thread that is merely slow to start): wait until it is
+    # one of the queue's waiters for room, a count the queue keeps, then check it did not get through
+    waiters = worker._queue.not_full._waiters        # threading.Condition: the threads blocked in put()
+    until = time.monotonic() + wait_s(30)
+    while not waiters and blocked.is_alive() and time.monotonic() < until:
+        time.sleep(0.001)
+    assert len(waiters) == 1 and not returned.is_set()   # the third period waits for room
     blocked.join(0.3)
     assert blocked.is_alive()             # the third period waits for room
     gate.set()
-    blocked.join(5)
-    assert not blocked.is_alive()
+    blocked.join(wait_s(5))
+    assert not blocked.is_alive() and returned.is_set() and not waiters
     worker.close()
 
 

@@ -139,3 +139,20 @@ def test_realtime_session_is_paced_by_the_wall_clock(tmp_path, host_binary):
     # link-loss failsafe (real time is real), and its estimator re-baselines; otherwise it matches
     if res.link["fw_link_losses"] == 0:
         assert res.reference["ref_torque_max_abs_err"] < 1e-4
+    # ...and unconditionally: every reply up to the first link-loss one matches the twin's step for the
+    # same frame (the first frame is always answered before a loss can trip, so this is never empty)
+    from hil.record import open_recording
+    from hil.session.config import STATUS_LINK_LOSS
+
+    rec = open_recording(res.record)
+    twin = {p["time_us"]: p["torque"] for _, _, _, p in rec.iter_messages(["/reference/step"])}
+    fw = []
+    for _, _, _, p in rec.iter_messages(["/mavlink/rx/HIL_ACTUATOR"]):
+        if p["status"] & STATUS_LINK_LOSS:        # the estimator re-baselines from here
+            break
+        if p["time_us"] in twin:
+            fw.append((p["torque"], twin[p["time_us"]]))
+    assert len(fw) >= 1
+    assert all(abs(a - b) < 1e-4 for f, r in fw for a, b in zip(f, r))      # all(): a NaN fails, max() drops it
+    if res.link["fw_link_losses"] == 0:
+        assert len(fw) == res.reference["ref_steps_compared"] == 100

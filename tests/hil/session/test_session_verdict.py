@@ -102,3 +102,42 @@ def test_bad_verdict_limits_are_config_errors():
                 VerdictCriteria(max_rms_position_error_m=float("nan"))):
         with pytest.raises(ConfigError):
             bad.validate()
+
+
+# the three limits no test used to pass to hil run (a mutant ignoring them survived): each flag moves its limit
+
+def test_min_steps_flag_sets_the_limit(avr_elf):
+    over = hil_run("--target", "sim", "--duration", "1", "--min-steps", "101", "--json")
+    assert over.returncode == 1 and "steps 100 < 101 (--min-steps sets the limit)" in over.stderr
+    assert criterion(json.loads(over.stdout)["verdict"], "steps")["limit"] == 101
+    at = hil_run("--target", "sim", "--duration", "1", "--min-steps", "100", "--json")
+    assert at.returncode == 0, at.stderr
+    assert criterion(json.loads(at.stdout)["verdict"], "steps")["limit"] == 100
+
+
+def test_max_step_period_fraction_flag_sets_the_limit(avr_elf):
+    base = hil_run("--target", "sim", "--duration", "1", "--json")
+    assert base.returncode == 0, base.stderr
+    measured = criterion(json.loads(base.stdout)["verdict"], "step_period_fraction")["measured"]
+    assert 0 < measured < 1                                  # the AVR's longest step within its period
+    below = f"{measured / 2:.6g}"
+    tight = hil_run("--target", "sim", "--duration", "1", "--max-step-period-fraction", below, "--json")
+    assert tight.returncode == 1 and "step_period_fraction" in tight.stderr
+    assert f"> {float(below):.4g} (longest firmware step over the control period; --max-step-period-fraction" \
+        in tight.stderr
+    c = criterion(json.loads(tight.stdout)["verdict"], "step_period_fraction")
+    assert c["limit"] == float(below) and c["measured"] == measured and c["passed"] is False
+
+
+def test_max_deadline_miss_fraction_flag_sets_the_limit(host_binary):
+    # every reply 15 ms late at 100 Hz: all steps miss; the flag alone decides whether that fails
+    args = ["--target", "host", "--realtime", "--duration", "0.5", "--fault", "delay=15ms",
+            "--min-reply-fraction", "0", "--max-rms-error", "1000", "--max-position-error", "1000", "--json"]
+    strict = hil_run(*args, "--max-deadline-miss-fraction", "0.5")
+    assert strict.returncode == 1 and "deadline_miss_fraction" in strict.stderr, strict.stderr
+    c = criterion(json.loads(strict.stdout)["verdict"], "deadline_miss_fraction")
+    assert c["limit"] == 0.5 and c["measured"] > 0.9 and c["passed"] is False
+    loose = hil_run(*args, "--max-deadline-miss-fraction", "1")
+    assert loose.returncode == 0, loose.stderr
+    c = criterion(json.loads(loose.stdout)["verdict"], "deadline_miss_fraction")
+    assert c["limit"] == 1.0 and c["passed"] is True
