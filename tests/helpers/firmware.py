@@ -105,20 +105,9 @@ class HostFirmware:
 
     def wait_for(self, msg_type: str, predicate=lambda m: True, timeout_s: float = REPLY_TIMEOUT_S):
         """The first message of msg_type satisfying predicate; other messages are kept for later."""
-        end = time.monotonic() + timeout_s
-        kept = []
-        while time.monotonic() < end:
-            for i, m in enumerate(self.pending):
-                if m.get_type() == msg_type and predicate(m):
-                    self.pending = kept + self.pending[i + 1:]
-                    return m
-                kept.append(m)
-            self.pending = []
-            data = self.port.read(4096)
-            if data:
-                self.pending = [m for m in (self.mav.parse_buffer(data) or []) if m.get_type() != "BAD_DATA"]
-        self.pending = kept
-        raise FirmwareTestError(f"no {msg_type} from the firmware within {timeout_s} s")
+        before, msg = self.until(msg_type, predicate, timeout_s)
+        self.pending = before + self.pending
+        return msg
 
     def drain(self) -> None:
         """Forget buffered and pending input."""
