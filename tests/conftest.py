@@ -61,3 +61,28 @@ def params():
 def robot_elf() -> Path:
     """The robot board's build (boards/robot: the drivers on pins), for --io pins."""
     return require(BUILD / "robot" / "mecanum_hil_robot.elf")
+
+
+@pytest.fixture
+def board_port(tmp_path, monkeypatch):
+    """The serial port of the board a ``board``-marked test runs on: HIL_PORT (an Arduino Mega flashed with
+    build/avr/mecanum_hil.hex) when set, else a virtual Mega (tools/virtual_mega: simavr with the stock
+    bootloader on a real pty) started with that image. Never skipped: without a board, the virtual one."""
+    import os
+
+    port = os.environ.get("HIL_PORT", "").strip()
+    if port:
+        yield port
+        return
+    from hil.board import VirtualBoard, VirtualBoardConfig, write_image
+
+    require(BUILD / "tools" / "virtual_mega")
+    monkeypatch.setenv("HIL_BOARD_DIR", str(tmp_path / "boards"))
+    image = tmp_path / "flash.img"
+    write_image(image, require(BUILD / "avr" / "mecanum_hil.hex"))
+    board = VirtualBoard(VirtualBoardConfig(flash=image, registry=tmp_path / "boards", log=tmp_path / "board.log"))
+    board.start()
+    try:
+        yield board.port
+    finally:
+        board.stop()

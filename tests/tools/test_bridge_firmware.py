@@ -15,12 +15,14 @@ from hil.link import SimavrLink
 from hil.paths import FIRMWARE_ELF, make_bridge
 from hil.link.simavr import paint_stack, stack_high_water
 
+from conftest import require
+
 HEARTBEAT_CRC_EXTRA = 50
-pytestmark = pytest.mark.skipif(not FIRMWARE_ELF.exists(), reason=f"{FIRMWARE_ELF} not built yet (make)")
 
 
 @pytest.fixture(scope="module", autouse=True)
 def built():
+    require(FIRMWARE_ELF)      # not built is a failure naming 'make build' (it was a silent skip)
     make_bridge()
 
 

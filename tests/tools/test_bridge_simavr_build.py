@@ -6,11 +6,14 @@ The rig-to-firmware bytes of whole golden recordings (20 s, 2,000 control period
 recorded emulated times into build/tools/simavr_bridge (the source build) and build/tools/simavr_bridge-debian
 (Debian's shared libsimavr), as tests/tools/test_bridge_runloop.py does, and every reply is compared: cycle
 reached, MCU state, RX bytes still queued, sleep counter, every transmitted byte and its cycle stamp.
-Skipped (not passed) when the set-up fell back to Debian's libsimavr: then there is only one build.
+When the set-up fell back to Debian's libsimavr there is only one build: that is a failure naming the
+set-up's reason (build/simavr/failed; the fallback is kept until the key changes, so it is never retried
+silently), unless HIL_SIMAVR_DEBIAN_ONLY=1 says that machine is meant to run on Debian's library alone.
 """
 
 from __future__ import annotations
 
+import os
 import subprocess
 from pathlib import Path
 
@@ -43,12 +46,18 @@ def replay(cfg: BridgeConfig, tx: list[tuple[int, bytes]]) -> list[tuple]:
 
 @pytest.fixture(scope="module")
 def bridges():
-    """(source build, Debian build); skips when the set-up linked Debian's libsimavr (no source build)."""
+    """(source build, Debian build); a failure when the set-up linked Debian's libsimavr (no source build)."""
     make_bridge()
     if not FIRMWARE_ELF.exists():
         pytest.fail(f"{FIRMWARE_ELF} is missing: run make build")
     if "built from its Debian source package" not in version(BRIDGE_BINARY):
-        pytest.skip(f"the bridge links Debian's libsimavr ({version(BRIDGE_BINARY)}): no source build to compare")
+        failed = REPO_ROOT / "build" / "simavr" / "failed"
+        why = failed.read_text().strip().splitlines()[-1] if failed.exists() else "no build/simavr/failed"
+        problem = f"the bridge links Debian's libsimavr ({version(BRIDGE_BINARY)}): no source build to compare"
+        if os.environ.get("HIL_SIMAVR_DEBIAN_ONLY") == "1":
+            pytest.skip(f"{problem} (HIL_SIMAVR_DEBIAN_ONLY=1)")
+        pytest.fail(f"{problem}; the set-up said: {why}. Retry with 'rm -r build/simavr && make build', "
+                    "or set HIL_SIMAVR_DEBIAN_ONLY=1 on a machine meant to run Debian's library alone")
     return BRIDGE_BINARY, BRIDGE_DEBIAN
 
 

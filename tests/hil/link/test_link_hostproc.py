@@ -107,9 +107,8 @@ def test_open_link_host(stand_in):
         assert isinstance(link, HostProcessLink) and link.clock == "monotonic"
 
 
-@pytest.mark.skipif(not HOST_BINARY.exists(), reason=f"{HOST_BINARY} not built yet (make)")
 @pytest.mark.parametrize("clock", ["frame", "monotonic"])
-def test_real_host_build_answers_a_heartbeat_and_restarts(clock):
+def test_real_host_build_answers_a_heartbeat_and_restarts(clock, host_binary):   # not built: fails (conftest)
     from hil.protocol import FrameDecoder, FrameEncoder
 
     encoder, decoder = FrameEncoder(), FrameDecoder()

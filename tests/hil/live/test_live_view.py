@@ -10,12 +10,11 @@ import struct
 import threading
 
 import pytest
+import websockets             # a test dependency (pyproject [test]): missing is an error, not a skip
 
 from hil.live.server import LiveConfig
 from hil.record import open_recording
 from hil.session import Session, SessionConfig
-
-websockets = pytest.importorskip("websockets")
 
 
 async def _watch(url_box: list, ready: threading.Event, topics: tuple[str, ...]):
