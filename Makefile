@@ -1,6 +1,6 @@
 # mecanum-hil: two commands do everything.
 #   make demo   set up, build, run an emulated HIL session (rect, AVR under simavr)
-#   make test   set up, build, run the tests
+#   make test   set up, build, run the tests (all but those marked slow; make test-all runs every one)
 SHELL := /bin/bash
 ROOT  := $(CURDIR)
 BUILD := $(ROOT)/build
@@ -10,14 +10,16 @@ DEMO_ARGS ?= --profile paper --target sim --scenario rect --controller ah2 --unc
 DEMO_DURATION ?= --duration 120
 PYTEST_ARGS ?=
 
-.PHONY: all setup build firmware bridge vboard dialect demo demo-full test bench clean golden help
+.PHONY: all setup build firmware bridge vboard dialect demo demo-full test test-all mutate bench clean golden help
 
 all: build
 
 help:
 	@echo "make demo   - set up, build, run an emulated HIL session (the first 120 s of rect) and record it"
 	@echo "make demo-full - the same for the whole 544 s trajectory"
-	@echo "make test   - set up, build, run the tests"
+	@echo "make test   - set up, build, run the tests but the slow ones (about 10 min on a quiet 2-core machine)"
+	@echo "make test-all - the same with the tests marked slow (the long end-to-end runs)"
+	@echo "make mutate - mutation testing of the verdict code (MUTATE=hil/session/verdict.py for one module)"
 	@echo "make bench  - set up, build, print the benchmark table"
 	@echo "make golden - regenerate the golden recordings in recordings/golden"
 
@@ -48,7 +50,15 @@ demo-full: build
 	$(PY) -m hil run $(DEMO_ARGS) --record recordings/demo-rect-full.mcap --overwrite
 
 test: build
+	$(PY) -m pytest -m "not slow" $(PYTEST_ARGS)
+
+test-all: build
 	$(PY) -m pytest $(PYTEST_ARGS)
+
+MUTATE ?=
+mutate: build
+	@$(PY) -c "import cosmic_ray" 2>/dev/null || $(PY) -m pip install -q -e ".[test,mutate]"
+	$(PY) tools/mutate.py $(MUTATE)
 
 bench: build
 	$(PY) -m hil bench

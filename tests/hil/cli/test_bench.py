@@ -19,6 +19,7 @@ from hil.bench.floatops import counted_addresses, elf_symbols
 from hil.cli import main
 from hil.link.bridge import BridgeClient, BridgeConfig
 from hil.paths import make_bridge
+from helpers.elf import elf_section_sizes
 
 # key -> (lower bound, upper bound or None); every one must be a finite number in range
 NUMERIC_KEYS = {
@@ -83,23 +84,6 @@ def test_float_ops_add_up_to_the_floor(quick):
         if op["op"] in ("add", "sub", "mul"):
             assert op["measured_cycles_per_call"] < op["avr_libc_cycles"], op
     assert quick["step_cycles_floor"] < quick["float_cycles_avr_libc"]
-
-
-def elf_section_sizes(elf: Path) -> dict:
-    """Section name -> size, read from the ELF32 section headers here (not through avr-size, as the bench is)."""
-    import struct
-
-    data = elf.read_bytes()
-    assert data[:4] == b"\x7fELF" and data[4] == 1 and data[5] == 1       # 32-bit, little-endian
-    shoff, = struct.unpack_from("<I", data, 0x20)
-    shentsize, shnum, shstrndx = struct.unpack_from("<HHH", data, 0x2E)
-    headers = [struct.unpack_from("<IIIIIIIIII", data, shoff + i * shentsize) for i in range(shnum)]
-    names_off = headers[shstrndx][4]
-    out = {}
-    for h in headers:
-        start = names_off + h[0]
-        out[data[start:data.index(b"\0", start)].decode()] = h[5]
-    return out
 
 
 def test_figures_agree_with_independent_measures(quick, avr_elf):
