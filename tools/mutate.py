@@ -91,7 +91,21 @@ def skip_annotation_mutants(db, source: str) -> int:
     return n
 
 
-def run_module(module: str, tests: list[str], timeout_s: float, min_score: float, label: str = "") -> int:
+def forget_survivors(db_path: Path) -> int:
+    """Drop the results of the surviving mutants of a finished run (their tests are run again); how many."""
+    import sqlite3
+
+    con = sqlite3.connect(db_path)
+    try:
+        n = con.execute("DELETE FROM work_results WHERE test_outcome = 'SURVIVED' OR test_outcome = 'survived'").rowcount
+        con.commit()
+    finally:
+        con.close()
+    return n
+
+
+def run_module(module: str, tests: list[str], timeout_s: float, min_score: float, label: str = "",
+               rerun_from: Path | None = None) -> int:
     """Mutate one module in a copy of the tree; write its report; 0 when the score is reached, 1 if not, 2 if
     it could not run."""
     from cosmic_ray.work_db import WorkDB, use_db
@@ -114,8 +128,16 @@ def run_module(module: str, tests: list[str], timeout_s: float, min_score: float
             return 2
         cr = Path(sys.executable).with_name("cosmic-ray")
         text = (tree / module).read_text()
-        for step in (["init", "mutate.toml", "session.sqlite"], ["exec", "mutate.toml", "session.sqlite"]):
-            if step[0] == "exec":
+        steps = [["init", "mutate.toml", "session.sqlite"], ["exec", "mutate.toml", "session.sqlite"]]
+        if rerun_from is not None:                 # the same mutants: only the survivors are tested again
+            if (OUT / f"{rerun_from}.source").read_text() != text:
+                print(f"mutate: {module} changed since {rerun_from}'s run: run it whole", file=sys.stderr)
+                return 2
+            shutil.copy(OUT / f"{rerun_from}.sqlite", tree / "session.sqlite")
+            print(f"mutate: {module}: {forget_survivors(tree / 'session.sqlite')} survivors of {rerun_from} run again")
+            steps = steps[1:]
+        for step in steps:
+            if step[0] == "exec" and rerun_from is None:
                 with use_db(str(tree / "session.sqlite"), WorkDB.Mode.open) as db:
                     skip_annotation_mutants(db, text)
             done = subprocess.run([str(cr), *step], cwd=tree, capture_output=True, text=True)
@@ -123,6 +145,7 @@ def run_module(module: str, tests: list[str], timeout_s: float, min_score: float
                 print(f"mutate: cosmic-ray {step[0]} failed on {module}: {done.stderr.strip()[-300:]}", file=sys.stderr)
                 return 2
         shutil.copy(tree / "session.sqlite", OUT / f"{name}.sqlite")
+        (OUT / f"{name}.source").write_text(text)          # what these mutants were made from
         source = text.splitlines()
         with use_db(str(tree / "session.sqlite"), WorkDB.Mode.open) as db:
             done_items = list(db.completed_work_items)
@@ -161,7 +184,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--timeout", type=float, default=300.0, help="seconds per mutant's test run (default 300)")
     p.add_argument("--tests", metavar="ARGS", default=None,
                    help="pytest arguments (one string) instead of the module's listed tests, e.g. for a 'before' figure")
-    p.add_argument("--label", default="", help="suffix of the report files (e.g. before)")
+    p.add_argument("--label", default="", help="suffix of the report files (e.g. after)")
+    p.add_argument("--rerun-survivors", metavar="RUN", default=None,
+                   help="take the mutants of a finished run (build/mutate/RUN.sqlite) and test only its survivors "
+                        "again, with the tests as they are now: the 'after' of added tests")
     args = p.parse_args(argv)
     unknown = [m for m in args.modules if m not in MODULES]
     if unknown:
@@ -170,8 +196,8 @@ def main(argv: list[str] | None = None) -> int:
     worst = 0
     for module in args.modules or list(MODULES):
         tests = shlex.split(args.tests) if args.tests else MODULES[module]
-        worst = max(worst, run_module(module, tests, args.timeout, args.min_score,
-                                      args.label))
+        worst = max(worst, run_module(module, tests, args.timeout, args.min_score, args.label,
+                                      args.rerun_survivors))
     return worst
 
 

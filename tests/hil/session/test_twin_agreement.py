@@ -52,6 +52,7 @@ def test_agreement_is_the_largest_wheel_difference_and_its_rms():
     assert f["ref_torque_max_abs_err"] == 0.5
     assert f["ref_torque_rms_err"] == math.sqrt((0.25 + 0.125 ** 2 + 0.0) / 3)
     assert f["ref_torque_nonfinite"] == 0 and f["ref_torque_first_nonfinite"] is None
+    assert a.nonfinite == 0 and a.nonfinite_twin == 0       # what the session verdict reads
     assert a.sum_sq == 0.25 + 0.015625
 
 
@@ -116,3 +117,27 @@ def test_a_wheel_beyond_the_four_is_named_by_its_index():
     a.expect({"time_us": 1, "torque": [0.0] * 5})
     a.add(reply(1, [0.0, 0.0, 0.0, 0.0, math.nan]))
     assert a.figures()["ref_torque_first_nonfinite"] == "firmware's HIL_ACTUATOR torque 4 = nan for the frame at time_us=1"
+
+
+def test_any_wheel_index_past_the_four_is_named_by_number():
+    a = Agreement()
+    a.expect({"time_us": 1, "torque": [0.0] * 6})
+    a.add(reply(1, [0.0] * 5 + [math.inf]))
+    assert a.figures()["ref_torque_first_nonfinite"] == "firmware's HIL_ACTUATOR torque 5 = inf for the frame at time_us=1"
+
+
+def test_one_nonfinite_comparison_is_enough_to_void_the_error_figures():
+    a = Agreement()
+    a.expect({"time_us": 1, "torque": [0.0] * 4})
+    a.add(reply(1, [0.0, 0.0, math.nan, 0.0]))
+    f = a.figures()
+    assert f["ref_torque_nonfinite"] == 1
+    assert f["ref_torque_max_abs_err"] is None and f["ref_torque_rms_err"] is None
+
+
+def test_a_reply_without_wheels_compares_as_no_difference():
+    a = Agreement()
+    a.expect({"time_us": 1, "torque": []})
+    a.add(reply(1, []))
+    assert a.n == 1 and a.max_abs == 0.0 and a.sum_sq == 0.0
+    assert a.figures()["ref_torque_rms_err"] == 0.0

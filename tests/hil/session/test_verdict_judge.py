@@ -195,3 +195,9 @@ def test_nonfinite_figures_fail_closed(bad):
     assert by_name(verdict(cycles_per_period=bad))["step_period_fraction"].passed is False
     assert by_name(verdict(realtime=True, misses=bad))["deadline_miss_fraction"].passed is False
     assert by_name(verdict(steps=100, answered=bad))["reply_fraction"].passed is False
+
+
+def test_two_failures_name_the_second_as_one_more():
+    v = verdict(rms_m=0.2, max_m=0.5)
+    assert v.reason() == ("session failed: rms_position_error_m 0.2 > 0.1 (--max-rms-error sets the limit) "
+                          "(and 1 more: max_position_error_m)")
