@@ -203,7 +203,8 @@ def test_wrong_dialect_hash_is_named(a_pty):
     th = threading.Thread(target=fake_firmware, args=(a_pty.master, stop, 0xDEADBEEF), daemon=True)
     th.start()
     try:
-        done = hil("run", "--target", a_pty.path, "--no-reset", "--timeout", "2", "--quiet")
+        # --timeout bounds the handshake: 2 s of wall time was missed at load 15; the error comes at the answer
+        done = hil("run", "--target", a_pty.path, "--no-reset", "--timeout", "30", "--quiet")
     finally:
         stop.set()
         th.join(5)
