@@ -81,6 +81,7 @@ def _handler_edges(out: str) -> dict[str, dict[str, int]]:
     return tables
 
 
+@pytest.mark.slow          # 50-90 s (measured at load 15); make test-all runs it
 def test_fuzzer_runs_clean_and_reaches_the_param_and_reset_handlers():
     if shutil.which("clang++") is None:
         pytest.fail("clang++ is missing: apt-get install -y --no-install-recommends clang libclang-rt-14-dev")

@@ -253,6 +253,7 @@ def test_hot_rejects_a_negative_count(capsys):
     assert "--hot -1 must be 0 or more" in capsys.readouterr().err
 
 
+@pytest.mark.slow          # 50-90 s (measured at load 15); make test-all runs it
 def test_campaign_throughput_keys(capsys, avr_elf, bridge_binary):
     """hil bench --campaign adds the campaign throughput as keys (figures printed, never a speed target here)."""
     figs = bench_json(capsys, "--campaign")            # figures are top-level keys
@@ -262,6 +263,7 @@ def test_campaign_throughput_keys(capsys, avr_elf, bridge_binary):
         assert figs[key] > 0, key
 
 
+@pytest.mark.slow          # 50-90 s (measured at load 15); make test-all runs it
 def test_campaign_throughput_whole_rect_figure(capsys):
     """The whole-rect cold campaign figure (the issue's 1,000-run example) is measured on as many runs as asked."""
     from hil.bench import campaign_throughput

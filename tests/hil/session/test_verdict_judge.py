@@ -201,3 +201,19 @@ def test_two_failures_name_the_second_as_one_more():
     v = verdict(rms_m=0.2, max_m=0.5)
     assert v.reason() == ("session failed: rms_position_error_m 0.2 > 0.1 (--max-rms-error sets the limit) "
                           "(and 1 more: max_position_error_m)")
+
+
+def test_the_board_name_is_compared_by_value_as_decoded_from_the_wire():
+    decoded = "".join(["a", "v", "r"])          # a string built at run time, as the handshake's is: not interned
+    c = by_name(verdict(board=decoded, step_cycles_max=AVR_PERIOD * 2))["step_period_fraction"]
+    assert c.passed is False and c.measured == 2.0
+
+
+def test_a_single_step_session_can_pass_with_min_steps_one():
+    v = verdict(VerdictCriteria(min_steps=1), steps=1, answered=1)
+    assert v.passed and by_name(v)["reply_fraction"].measured == 1.0
+
+
+def test_judge_takes_its_figures_by_name_only():
+    with pytest.raises(TypeError):
+        judge(VerdictCriteria(), 100, 100, 0, 0.01, 0.02, False, "avr", 16_000.0, AVR_PERIOD)  # noqa
