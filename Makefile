@@ -17,7 +17,7 @@ all: build
 help:
 	@echo "make demo   - set up, build, run an emulated HIL session (the first 120 s of rect) and record it"
 	@echo "make demo-full - the same for the whole 544 s trajectory"
-	@echo "make test   - set up, build, run the tests but the slow ones (about 10 min on a quiet 2-core machine)"
+	@echo "make test   - set up, build, run the tests but those marked slow (make test-all runs those too)"
 	@echo "make test-all - the same with the tests marked slow (the long end-to-end runs)"
 	@echo "make mutate - mutation testing of the verdict code (MUTATE=hil/session/verdict.py for one module)"
 	@echo "make bench  - set up, build, print the benchmark table"
