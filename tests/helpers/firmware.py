@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
+from helpers.waits import wait_s
+
 ROOT = Path(__file__).resolve().parents[2]
 BUILD = ROOT / "build"
 PYTHON = ROOT / ".venv" / "bin" / "python"
@@ -24,7 +26,7 @@ HOST_LIB = BUILD / "host" / "libmecanum_core.so"
 if str(ROOT) not in sys.path:  # plant/ and hil/ import from the checkout even if not pip-installed
     sys.path.insert(0, str(ROOT))
 RIG_SYSID, RIG_COMPID = 255, 190
-REPLY_TIMEOUT_S = 5.0  # a safety net against hangs, not a speed requirement
+REPLY_TIMEOUT_S = wait_s(30.0)  # a safety net against hangs, not a speed requirement (scaled in helpers.waits)
 
 
 class FirmwareTestError(AssertionError):
@@ -36,7 +38,7 @@ def build_firmware(build: Path = BUILD, *targets: str, extra: tuple[str, ...] = 
     python = PYTHON if PYTHON.exists() else Path(sys.executable)
     cmd = ["make", "-s", "-C", str(ROOT / "firmware"), f"BUILD={build}", f"PYTHON={python}",
            *extra, *(targets or ("avr", "host"))]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     if proc.returncode != 0:
         raise FirmwareTestError(f"firmware build failed ({' '.join(cmd)}):\n{proc.stdout}\n{proc.stderr}")
 
@@ -82,22 +84,30 @@ class HostFirmware:
                 out.extend(m for m in (self.mav.parse_buffer(data) or []) if m.get_type() != "BAD_DATA")
         return out
 
-    def wait_for(self, msg_type: str, predicate=lambda m: True, timeout_s: float = REPLY_TIMEOUT_S):
-        """The first message of msg_type satisfying predicate; other messages are kept for later."""
+    def until(self, msg_type: str, predicate=lambda m: True, timeout_s: float = REPLY_TIMEOUT_S) -> tuple[list, object]:
+        """(every message that came before it, the first message of msg_type satisfying predicate); what came
+        after it is kept for later. The firmware answers its input in order, so a reply to anything sent
+        before the awaited request is in the first list: a negative check bounded by an answer, not a clock."""
         end = time.monotonic() + timeout_s
-        kept = []
+        before = []
         while time.monotonic() < end:
             for i, m in enumerate(self.pending):
                 if m.get_type() == msg_type and predicate(m):
-                    self.pending = kept + self.pending[i + 1:]
-                    return m
-                kept.append(m)
+                    self.pending = self.pending[i + 1:]
+                    return before, m
+                before.append(m)
             self.pending = []
             data = self.port.read(4096)
             if data:
                 self.pending = [m for m in (self.mav.parse_buffer(data) or []) if m.get_type() != "BAD_DATA"]
-        self.pending = kept
+        self.pending = before
         raise FirmwareTestError(f"no {msg_type} from the firmware within {timeout_s} s")
+
+    def wait_for(self, msg_type: str, predicate=lambda m: True, timeout_s: float = REPLY_TIMEOUT_S):
+        """The first message of msg_type satisfying predicate; other messages are kept for later."""
+        before, msg = self.until(msg_type, predicate, timeout_s)
+        self.pending = before + self.pending
+        return msg
 
     def drain(self) -> None:
         """Forget buffered and pending input."""
@@ -111,7 +121,7 @@ class HostFirmware:
             return self.proc.wait(timeout=REPLY_TIMEOUT_S)
         except subprocess.TimeoutExpired:
             self.proc.kill()
-            self.proc.wait()
+            self.proc.wait(timeout=60)
             raise FirmwareTestError("host firmware did not exit after the pty was closed")
 
 

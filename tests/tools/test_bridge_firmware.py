@@ -15,12 +15,14 @@ from hil.link import SimavrLink
 from hil.paths import FIRMWARE_ELF, make_bridge
 from hil.link.simavr import paint_stack, stack_high_water
 
+from conftest import require
+
 HEARTBEAT_CRC_EXTRA = 50
-pytestmark = pytest.mark.skipif(not FIRMWARE_ELF.exists(), reason=f"{FIRMWARE_ELF} not built yet (make)")
 
 
 @pytest.fixture(scope="module", autouse=True)
 def built():
+    require(FIRMWARE_ELF)      # not built is a failure naming 'make build' (it was a silent skip)
     make_bridge()
 
 
@@ -74,7 +76,7 @@ def test_heartbeats_are_one_second_of_emulated_time_apart():
 
 
 def test_stack_high_water_seen_from_outside():
-    nm = subprocess.run(["avr-nm", str(FIRMWARE_ELF)], capture_output=True, text=True, check=True).stdout
+    nm = subprocess.run(["avr-nm", str(FIRMWARE_ELF)], capture_output=True, text=True, check=True, timeout=120).stdout
     symbols = {p[2]: int(p[0], 16) for p in (line.split() for line in nm.splitlines()) if len(p) == 3}
     lo = symbols["__heap_start"] & 0xFFFF
     with SimavrLink(FIRMWARE_ELF) as link:

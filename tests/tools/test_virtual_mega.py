@@ -22,6 +22,7 @@ from hil.board.image import BOOT_START, hex_bytes
 from hil.record.info import info
 
 from conftest import BUILD, ROOT, require
+from helpers.waits import wait_s
 
 FIRMWARE_HEX = BUILD / "avr" / "mecanum_hil.hex"
 SLOW_READER_HEX = BUILD / "tools" / "testfw_slow_reader.hex"
@@ -58,9 +59,14 @@ def make_board(tmp_path, board_dir):
         b.stop()
 
 
+# real time on a machine shared with other jobs: tests of flashing, boot and transport open the real-time
+# criteria (a late deadline is the machine's load, not what they test) and judge the rest of the verdict
+REALTIME_OPEN = ("--max-deadline-miss-fraction", "1", "--min-reply-fraction", "0.5")
+
+
 def hil(*args, timeout=120):
-    return subprocess.run([sys.executable, "-m", "hil", *args], capture_output=True, text=True, timeout=timeout,
-                          cwd=ROOT)
+    return subprocess.run([sys.executable, "-m", "hil", *args], capture_output=True, text=True,
+                          timeout=wait_s(timeout), cwd=ROOT)
 
 
 def board_log(tmp_path) -> str:
@@ -269,7 +275,8 @@ def test_hil_flash_programs_the_whole_firmware_and_it_runs(make_board, tmp_path)
     again = VirtualBoard(VirtualBoardConfig(flash=board.cfg.flash, registry=board.registry,
                                             log=tmp_path / "board.log")).start()
     try:
-        r = hil("run", "--profile", "paper", "--target", again.port, "--duration", "1", "--quiet", "--json")
+        r = hil("run", "--profile", "paper", "--target", again.port, "--duration", "1", "--quiet", "--json",
+                *REALTIME_OPEN)
     finally:
         again.stop()
     assert r.returncode == 0, r.stderr
@@ -283,7 +290,8 @@ def session_figures(stdout: str) -> dict:
 def test_realtime_session_over_the_pty_after_the_boot_delay(make_board, tmp_path):
     board = make_board()
     rec = tmp_path / "vmega.mcap"
-    r = hil("run", "--profile", "paper", "--target", board.port, "--duration", "1.5", "--quiet", "--json", "--record", str(rec))
+    r = hil("run", "--profile", "paper", "--target", board.port, "--duration", "1.5", "--quiet", "--json", "--record", str(rec),
+            *REALTIME_OPEN)
     assert r.returncode == 0, r.stderr
     out = session_figures(r.stdout)
     assert out["ok"] and out["board"] == "avr" and out["steps"] == 150
@@ -299,14 +307,20 @@ def test_session_over_the_rfc2217_front_resets_with_the_rigs_dtr_pulse(make_boar
     from hil.board.rfc2217_front import Rfc2217Front
     from hil.session import Session, SessionConfig
 
+    from hil.session import VerdictCriteria
+
     board = make_board()
     front = Rfc2217Front(board.port, on_reset=lambda line: board.command("dtr")).start()
+    # a test of the reset, not of real-time speed: on a loaded machine the rig can pause past deadlines
+    # (6 of 100 failed the default 5 % once), so the real-time criteria are open and the reset is judged
+    anytime = VerdictCriteria(min_reply_fraction=0.0, max_deadline_miss_fraction=1.0)
     try:
         res = Session(SessionConfig(profile="paper", target=front.url, scenario="rect", controller="h2", duration_s=1.0,
-                                    realtime=True)).run()
+                                    realtime=True, verdict=anytime)).run()
     finally:
         front.stop()
     assert res.ok and res.identity["board"] == "avr" and res.timing["steps"] == 100
+    assert res.timing["replies"] > 0                          # the application answered after the pulse
     st = board.status()
     assert st["last_reset"] == "DTR" and st["resets"] >= 2     # the front's open, then the rig's pulse
 

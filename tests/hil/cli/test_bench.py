@@ -19,6 +19,7 @@ from hil.bench.floatops import counted_addresses, elf_symbols
 from hil.cli import main
 from hil.link.bridge import BridgeClient, BridgeConfig
 from hil.paths import make_bridge
+from helpers.elf import elf_section_sizes
 
 # key -> (lower bound, upper bound or None); every one must be a finite number in range
 NUMERIC_KEYS = {
@@ -85,6 +86,19 @@ def test_float_ops_add_up_to_the_floor(quick):
     assert quick["step_cycles_floor"] < quick["float_cycles_avr_libc"]
 
 
+def test_figures_agree_with_independent_measures(quick, avr_elf):
+    """Each expected value comes from elsewhere than the bench's own formula: the ELF's section headers,
+    the ATmega2560's 16 MHz at 100 Hz (160,000 cycles a period), and a doubled baud rate."""
+    sec = elf_section_sizes(avr_elf)
+    assert quick["flash_bytes"] == sec[".text"] + sec[".data"]
+    assert quick["sram_static_bytes"] == sec[".data"] + sec[".bss"] + sec.get(".noinit", 0)
+    assert quick["cpu_load"] == pytest.approx(quick["busy_cycles_per_step"] / 160_000, rel=1e-9)
+    assert quick["link_utilization_500000"] == pytest.approx(2 * quick["link_utilization_1000000"], rel=1e-9)
+    # 8N1: 10 bits a byte; the busier way's bytes per step at the 500,000 baud default, 100 Hz
+    busier = max(quick["link_bytes_per_step_tx"], quick["link_bytes_per_step_rx"])
+    assert quick["link_utilization"] == pytest.approx(busier * 10 * 100 / 500_000, rel=1e-9)
+
+
 def test_replay_reproduces_the_session_exactly(quick):
     assert quick["replay_identical_fraction"] == 1.0
     assert quick["stack_high_water_painted_bytes"] >= quick["stack_high_water_bytes"] > 0
@@ -98,6 +112,7 @@ def test_baseline_gives_ratios(quick, tmp_path, capsys):
     figures = out["baseline"]["figures"]
     assert set(NUMERIC_KEYS) <= set(figures)
     assert figures["flash_bytes"]["ratio"] == pytest.approx(out["flash_bytes"] / base["flash_bytes"])
+    assert figures["flash_bytes"]["ratio"] == pytest.approx(2.0, abs=2 / base["flash_bytes"])   # half the flash
     assert figures["flash_bytes"]["verdict"] == "worse"          # twice the flash is worse
     assert figures["sram_static_bytes"]["verdict"] == "same"
 
@@ -161,7 +176,7 @@ def build_ops_firmware(tmp_path: Path, irq: bool) -> Path:
     src.write_text(OPS_FIRMWARE)
     elf = tmp_path / f"ops{'_irq' if irq else ''}.elf"
     cmd = ["avr-gcc", "-mmcu=atmega2560", "-Os", "-o", str(elf), str(src), "-lm"] + (["-DWITH_IRQ"] if irq else [])
-    done = subprocess.run(cmd, capture_output=True, text=True)
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     return elf
 
@@ -238,6 +253,7 @@ def test_hot_rejects_a_negative_count(capsys):
     assert "--hot -1 must be 0 or more" in capsys.readouterr().err
 
 
+@pytest.mark.slow          # 50-90 s (measured at load 15); make test-all runs it
 def test_campaign_throughput_keys(capsys, avr_elf, bridge_binary):
     """hil bench --campaign adds the campaign throughput as keys (figures printed, never a speed target here)."""
     figs = bench_json(capsys, "--campaign")            # figures are top-level keys
@@ -247,6 +263,7 @@ def test_campaign_throughput_keys(capsys, avr_elf, bridge_binary):
         assert figs[key] > 0, key
 
 
+@pytest.mark.slow          # 50-90 s (measured at load 15); make test-all runs it
 def test_campaign_throughput_whole_rect_figure(capsys):
     """The whole-rect cold campaign figure (the issue's 1,000-run example) is measured on as many runs as asked."""
     from hil.bench import campaign_throughput
