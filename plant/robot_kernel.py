@@ -43,6 +43,17 @@ def profile_constants(prof, gravity: float) -> tuple:
             float(bat.cells), bat.internal_resistance_ohm, bat.capacity_ah, gravity)
 
 
+def torque_source_constants(fixed: tuple) -> tuple:
+    """profile_constants for a torque source (plant.robot_ideal's `motor` switch): R 1, Ke 0, Kt 1, eta 1, no drop,
+    no current limit, one 1 V cell of no resistance (with an all-ones table), so motor_torque(d, ...) = d N m."""
+    out = list(fixed)
+    base = C_MU                                   # fixed holds the constants from C_MU on
+    for i, v in ((C_RES, 1.0), (C_KE, 0.0), (C_KT, 1.0), (C_ETA, 1.0), (C_VD0, 0.0), (C_RD, 0.0),
+                 (C_ILIM, math.inf), (C_CELLS, 1.0), (C_RINT, 0.0)):
+        out[i - base] = v
+    return tuple(out)
+
+
 def constants(k, fixed: tuple) -> np.ndarray:
     """The constants array of a BodyCoeffs k (they change with the true parameters) and profile_constants."""
     return np.array((k.Mt, k.ml, k.Izz, k.schur, k.L, k.r, k.Is, k.com, k.ax, k.ay) + fixed, dtype=np.float64)

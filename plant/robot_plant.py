@@ -111,7 +111,8 @@ def _scalar(i: int, doc: str) -> property:
 class RobotPlant:
     """Integrates the robot profile's physics; advance(duty4, dt) with the four duties held."""
 
-    def __init__(self, prof: RobotProfile, params: RobotParams, pose: Sequence[float], physics_rate_hz: float):
+    def __init__(self, prof: RobotProfile, params: RobotParams, pose: Sequence[float], physics_rate_hz: float,
+                 torque_source: bool = False):
         self.prof = prof
         self._S = np.zeros(robot_kernel.N_S)     # the whole state (robot_kernel.S_*): the attributes below read it
         self.rate = physics_rate_hz
@@ -131,6 +132,8 @@ class RobotPlant:
         self._c_for = None                       # the BodyCoeffs the kernel's constants were made for
         self._ocv_soc = np.array(prof.battery.ocv_soc, dtype=np.float64)
         self._ocv_v = np.array(prof.battery.ocv_cell_v, dtype=np.float64)
+        if torque_source:                        # the `motor` switch (plant.robot_ideal): advance() takes torques
+            self._fixed, self._ocv_v = robot_kernel.torque_source_constants(self._fixed), np.ones_like(self._ocv_v)
         # currents, limited and the run totals (energy_j, slip_time_s, slip_dist_m, current_limit_s,
         # driver_peak_w) start at 0 in the state array
 

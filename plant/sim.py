@@ -35,7 +35,7 @@ def controller_params_for(cfg: WorldConfig, params: ControllerParams) -> Control
     """The controller params with CTRL_MODE and CTRL_RATE set from the WorldConfig."""
     mode = CONTROLLER_NAMES[cfg.controller]
     return params.replace(**{"CTRL_MODE": mode, "CTRL_RATE": cfg.control_rate_hz, "ENC_CPR": effective_cpr(cfg),
-                             **profile_params(cfg.profile, cfg.robot_toml, cfg.scenario)})
+                             **profile_params(cfg.profile, cfg.robot_toml, cfg.scenario, cfg.ideal)})
 
 
 def run_closed_loop(cfg: WorldConfig, controller_params: ControllerParams) -> SimResult:

@@ -19,6 +19,7 @@ from .errors import ConfigError
 from .params import HilConstants, RobotParams, param_table
 from .profiles import PROFILES, profile as profile_models
 from .robot_body import body_params, body_summary
+from .robot_ideal import ideal_controller_values, normalize
 from .scenarios import Scenario, make as make_scenario
 from .sensors import SensorConfig, SensorSuite, wrap_pi
 from .wire import CONTROLLER_NAMES
@@ -48,6 +49,7 @@ class WorldConfig:
     cpr: float = field(default_factory=lambda: param_table().default("ENC_CPR"))   # encoder counts/rev
     profile: str = "paper"        # paper: the ideal robot; robot: Table 6's parts (plant/robot.toml)
     robot_toml: Optional[str] = None   # the robot profile's parameter file (default plant/robot.toml)
+    ideal: tuple = ()             # robot profile: the non-idealities switched off (plant.robot_ideal.NONIDEALITIES)
 
     def __post_init__(self) -> None:
         if self.profile not in PROFILES:
@@ -65,21 +67,30 @@ class WorldConfig:
             raise ConfigError(f"physics_rate_hz={self.physics_rate_hz!r} must be a whole multiple of control_rate_hz={self.control_rate_hz!r}")
         if self.duration_s is not None and not self.duration_s > 0.0:
             raise ConfigError(f"duration_s={self.duration_s!r} must be > 0 or None (the trajectory's length)")
+        object.__setattr__(self, "ideal", normalize(self.ideal))
+        if self.ideal and self.profile != "robot":
+            raise ConfigError(f"ideal={','.join(self.ideal)!r} needs the robot profile (the paper profile is the ideal limit)")
         if self.profile == "robot" and self.robot != RobotParams():
             raise ConfigError("the robot profile's body comes from plant/robot.toml [body]; change a copy of it "
                               "(robot_toml) instead of passing robot=RobotParams(...)")
 
 
-def profile_params(profile: str, robot_toml: Optional[str] = None, scenario: Optional[str] = None) -> dict:
+def profile_params(profile: str, robot_toml: Optional[str] = None, scenario: Optional[str] = None,
+                   ideal: Sequence[str] = ()) -> dict:
     """Controller parameters a profile sets on the board: params.toml's [profiles.NAME] table (the robot's
     anti-windup and sensor fusion), the robot's encoder counts and, for a scenario with walls, the walls the
-    estimator ranges against; none for the paper profile (its results stay as they were)."""
+    estimator ranges against; none for the paper profile (its results stay as they were). With ideal
+    (plant.robot_ideal) `sensors`: the paper's encoder counts; `gains`: of the table only the body."""
     if profile != "robot":
         return {}
+    ideal = normalize(ideal)
     prof = profile_models(profile, robot_toml)
     # the firmware's speed of sound is its own RANGE_SCALE ([profiles.robot], an assumed temperature), never
     # the plant's air: the mismatch is a stated error (plant/robot.toml [ranger] temperature_c)
-    out = {"ENC_CPR": prof.cpr, **param_table().profile_values(profile)}
+    out = {} if "sensors" in ideal else {"ENC_CPR": prof.cpr}
+    out.update(ideal_controller_values(param_table().profile_values(profile), ideal))
+    if "gains" in ideal:
+        return out
     arena = make_scenario(scenario).arena if scenario is not None else None
     if arena is not None:
         out.update(ARENA_XMIN=arena[0], ARENA_YMIN=arena[1], ARENA_XMAX=arena[2], ARENA_YMAX=arena[3])
@@ -107,7 +118,9 @@ def profile_scenario(config: WorldConfig, prof=None) -> Scenario:
 
 def effective_cpr(config: WorldConfig) -> float:
     """The encoder counts per revolution the world's encoders give (the robot profile's gearmotor encoder)."""
-    return profile_models(config.profile, config.robot_toml).cpr if config.profile == "robot" else config.cpr
+    if config.profile != "robot" or "sensors" in config.ideal:
+        return config.cpr
+    return profile_models(config.profile, config.robot_toml).cpr
 
 
 class World:
@@ -118,7 +131,7 @@ class World:
         self.config = config
         self.constants = constants or HilConstants.from_toml()
         self.profile = profile_models(config.profile, config.robot_toml)       # None for paper
-        self.cpr = self.profile.cpr if self.profile is not None else config.cpr
+        self.cpr = effective_cpr(config)
         self.scenario: Scenario = profile_scenario(config, self.profile)
         self.trajectory = self.scenario.trajectory()
         self.dt = 1.0 / config.control_rate_hz
@@ -266,7 +279,7 @@ class World:
     def actuate(self, torque4: Sequence[float], duty4: Sequence[int]) -> None:
         """One control period from a HIL_ACTUATOR's torques and duty counts: the paper profile applies the
         torques, the robot profile the duties (counts / PWM_MAX, what the board's PWM pins give)."""
-        if self._robot is None:
+        if self._robot is None or self._robot.torque_source:     # the paper profile, or --ideal motor
             self.advance(torque4)
             return
         full = float(self.constants.PWM_MAX)

@@ -12,6 +12,7 @@ from ..session import CONTROLLERS, SCENARIOS, VARIATIONS, Session, SessionConfig
 from ..summary import format_table, session_rows
 from ..session import VerdictCriteria
 from ..params import DEFAULT_BAUD
+from plant.robot_ideal import IDEAL_HELP
 
 _DEFAULT = VerdictCriteria()
 
@@ -61,6 +62,7 @@ def add_session_arguments(p: argparse.ArgumentParser, default_profile: str = "pa
     p.add_argument("--profile", default=default_profile, choices=("paper", "robot"), help=PROFILE_HELP[default_profile])
     p.add_argument("--robot-toml", type=Path, default=None, metavar="FILE",
                    help="the robot profile's parameters (default plant/robot.toml; copy it to change values)")
+    p.add_argument("--ideal", nargs="?", const="all", default=None, metavar="LIST", help=IDEAL_HELP)
     p.add_argument("--param", action="append", metavar="NAME=VALUE",
                    help="set a controller parameter of firmware/params.toml (repeatable)")
     p.add_argument("--io", default="serial", choices=("serial", "pins"),
@@ -126,7 +128,8 @@ def config_from_args(args) -> SessionConfig:
         reset_on_open=not args.no_reset, faults=list(args.fault), signing_key=args.signing_key,
         float64_twin=not args.no_float64_twin, verdict=verdict_from_args(args),
         overwrite=getattr(args, "overwrite", False), profile=args.profile, robot_toml=args.robot_toml,
-        io=getattr(args, "io", "serial"), pin_faults=list(getattr(args, "pin_fault", [])))
+        io=getattr(args, "io", "serial"), pin_faults=list(getattr(args, "pin_fault", [])),
+        ideal=getattr(args, "ideal", None) or "none")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

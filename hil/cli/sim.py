@@ -9,6 +9,7 @@ from pathlib import Path
 from plant.errors import PlantError
 from plant.params import ControllerParams
 from plant.profiles import PROFILES, profile
+from plant.robot_ideal import IDEAL_HELP, parse_ideal
 from plant.scenarios import NAMES
 from plant.uncertainty import VARIATIONS
 from plant.world import WorldConfig
@@ -21,7 +22,7 @@ JSON_KEYS = ("rms_position_error_m", "max_position_error_m", "rms_heading_error_
 # the body that ran (plant.world.config_body): wheel_radius_m, mass_total_kg, wheelbase_m, track_m, either profile
 BODY_JSON_KEY = "body"
 # printed in addition for --profile robot
-ROBOT_JSON_KEYS = ("profile", "heading_drift_deg", "saturation_s", "current_limit_s", "driver_peak_w", "slip_time_s",
+ROBOT_JSON_KEYS = ("profile", "ideal", "heading_drift_deg", "saturation_s", "current_limit_s", "driver_peak_w", "slip_time_s",
                    "slip_m", "electrical_energy_j", "battery_v_final", "battery_soc_used", "logic_battery_v_final",
                    "brownout_s", "encoder_edges_lost",
                    "ranger_timeouts", "lambda_hat_final", "lambda_hat_peak", "lambda_true_final")
@@ -37,6 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="paper: the ideal robot of the paper; robot: Table 6's motors, wheels and sensors (default paper)")
     parser.add_argument("--robot-toml", metavar="FILE", default=None,
                         help="the robot profile's parameters (default plant/robot.toml; copy it to change values)")
+    parser.add_argument("--ideal", nargs="?", const="all", default=None, metavar="LIST", help=IDEAL_HELP)
     parser.add_argument("--scenario", default="rect", help=f"one of {', '.join(NAMES)} (default rect)")
     parser.add_argument("--controller", default="both", help="h2, ah2 or both (default both)")
     parser.add_argument("--uncertainty", type=float, default=0.2, help="fraction on m_p, l, I_p (default 0.2)")
@@ -103,7 +105,10 @@ def run(args: argparse.Namespace) -> int:
             raise _ArgError(f"--cruise {args.cruise!r} must be > 0 (m/s)")
         overrides = {} if args.cruise is None else {"cruise_speed": args.cruise}
         cparams = ControllerParams.from_toml(**_overrides(args.param))
-        if args.profile == "robot":                          # a bad file or rate is an argument error, before any run
+        ideal = parse_ideal(args.ideal)
+        if ideal and args.profile != "robot":
+            raise _ArgError("--ideal needs --profile robot (the paper profile is the ideal limit)")
+        if args.profile == "robot" and "rotor" not in ideal:                          # a bad file or rate is an argument error, before any run
             from plant.robot_body import body_params
             from plant.robot_plant import check_physics_rate
             prof = profile(args.profile, args.robot_toml)
@@ -111,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
         cfgs = [WorldConfig(scenario=args.scenario, controller=c, uncertainty=args.uncertainty, variation=args.variation,
                             seed=args.seed, duration_s=args.duration, physics_rate_hz=args.physics_rate,
                             sensor_noise=not args.no_noise, profile=args.profile, robot_toml=args.robot_toml,
-                            scenario_overrides=overrides) for c in ctrls]
+                            scenario_overrides=overrides, ideal=ideal) for c in ctrls]
     except (_ArgError, PlantError) as exc:
         print(f"hil sim: error: {exc}", file=sys.stderr)
         return 2
@@ -124,11 +129,11 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(objs[ctrls[0]] if len(objs) == 1 else objs, indent=2))
     else:
         print(f"scenario {args.scenario}, uncertainty {args.uncertainty:g} ({args.variation}), seed {args.seed}, "
-              f"profile {args.profile}")
+              f"profile {args.profile}" + (f", ideal {results[ctrls[0]].metrics['ideal']}" if args.profile == "robot" else ""))
         print("body: " + ", ".join(f"{k} {v:.4g}" for k, v in body.items()))
         print(f"{'metric':28s}" + "".join(f"{k.upper():>14s}" for k in results))
         for key in keys:
-            if key not in ("profile", "lambda_hat_final", "lambda_hat_peak", "lambda_true_final"):
+            if key not in ("profile", "ideal", "lambda_hat_final", "lambda_hat_peak", "lambda_true_final"):
                 print(f"{key:28s}" + "".join(f"{r.metrics[key]:14.6g}" if r.metrics[key] is not None else f"{'-':>14s}"
                                              for r in results.values()))
     if args.plot:

@@ -107,12 +107,28 @@ def profile(name, robot_toml) -> None:
         profile_params(name, robot_toml)
 
 
-def profile_params(name, robot_toml, scenario=None) -> dict:
+def ideal(text, profile_name: str, io: str) -> str:
+    """--ideal checked (plant.robot_ideal) and named as a recording names it: 'none', 'all' or the list."""
+    from plant.errors import PlantError
+    from plant.robot_ideal import ideal_text, parse_ideal
+
+    try:
+        switches = parse_ideal(text)
+    except PlantError as exc:
+        raise ConfigError(str(exc).split(";")[0], "use all, a comma list of the plant.robot_ideal names, or all,-NAME") from None
+    if switches and profile_name != "robot":
+        raise ConfigError(f"--ideal {text} needs --profile robot", "add --profile robot (the paper profile is the ideal limit)")
+    if switches and io == "pins":
+        raise ConfigError(f"--ideal {text} with --io pins", "use --io serial: on the pins the parts' models drive the board")
+    return ideal_text(switches)
+
+
+def profile_params(name, robot_toml, scenario=None, ideal=()) -> dict:
     """The parameters the plant profile sets on the board (plant.world.profile_params), as a ConfigError."""
     from plant.errors import PlantError
     from plant.world import profile_params as params_of
 
     try:
-        return params_of(name, str(robot_toml) if robot_toml is not None else None, scenario)
+        return params_of(name, str(robot_toml) if robot_toml is not None else None, scenario, ideal)
     except PlantError as exc:
         raise ConfigError(str(exc).split(";")[0], "fix the file (see plant/README.md 'Robot profile')") from None

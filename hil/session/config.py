@@ -58,6 +58,7 @@ class SessionConfig:
     robot_toml: Path | None = None       # the robot profile's parameter file (default plant/robot.toml)
     io: str = "serial"                   # serial: sensors over the link; pins: on the robot board's pins (sim only)
     pin_faults: list[str] = field(default_factory=list)   # --io pins: parts failing at the pins (hil.session.pins)
+    ideal: str = "none"                  # robot profile: non-idealities switched off (plant.robot_ideal), e.g. all
 
     def validate(self, table: ParamTable) -> None:
         """Reject unknown names, out-of-range numbers and unusable files with a message that says what to do."""
@@ -80,6 +81,7 @@ class SessionConfig:
         checks.finite_positive(self.handshake_timeout_s, "--timeout", "seconds")
         checks.seed(self.seed)
         checks.profile(self.profile, self.robot_toml)
+        self.ideal = checks.ideal(self.ideal, self.profile, self.io)
         for name, value in self.params.items():
             table.check(name, value)
         checks.one_rate_one_controller(self.params, self.rate_hz, CONTROLLERS[self.controller])
@@ -122,9 +124,16 @@ class SessionConfig:
         """The parameters a session sets on the board (the rest keep their defaults)."""
         values = {"CTRL_MODE": CONTROLLERS[self.controller], "CTRL_RATE": self.rate_hz}
         # the robot profile: the gearmotor's encoder counts and Lambda_hat's projection (an explicit --param wins)
-        values.update(checks.profile_params(self.profile, self.robot_toml, self.scenario))
+        values.update(checks.profile_params(self.profile, self.robot_toml, self.scenario, self.ideal_switches))
         values.update(self.params)
         return values
+
+    @property
+    def ideal_switches(self) -> tuple:
+        """The non-idealities switched off, as plant.robot_ideal names them."""
+        from plant.robot_ideal import parse_ideal
+
+        return parse_ideal(self.ideal)
 
     def world_config(self):
         """The plant's WorldConfig of this session (profile included)."""
@@ -133,7 +142,7 @@ class SessionConfig:
         return WorldConfig(scenario=self.scenario, controller=self.controller, uncertainty=self.uncertainty,
                            variation=self.variation, seed=self.seed, control_rate_hz=self.rate_hz,
                            physics_rate_hz=physics_rate_for(self.rate_hz, WorldConfig.physics_rate_hz),
-                           duration_s=self.duration_s, profile=self.profile,
+                           duration_s=self.duration_s, profile=self.profile, ideal=self.ideal_switches,
                            robot_toml=str(self.robot_toml) if self.robot_toml is not None else None)
 
 
