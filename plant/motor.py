@@ -135,3 +135,64 @@ def battery_ocv(soc: float, b: BatteryParams) -> float:
 def bus_voltage(soc: float, i_battery: float, b: BatteryParams) -> float:
     """Terminal voltage (V): open-circuit voltage minus the internal resistance's drop at i_battery (A)."""
     return battery_ocv(soc, b) - b.internal_resistance_ohm * i_battery
+
+
+# ---- the bridge as wired: EN-PWM fast decay, averaged over a PWM period (issue 28 item 2, not yet in the loop) ----
+def _segment(i0: float, a: float, b: float, L: float, t: float) -> tuple[float, float, float]:
+    """L di/dt = a - b i from i0 for up to t (s), stopped where i reaches 0 from either side: (time run, the
+    current then, the integral of i over it)."""
+    inf = a / b
+    tau = L / b
+    t_run = t
+    if i0 != 0.0 and inf * i0 < 0.0:                        # heading through zero
+        t_z = tau * math.log(1.0 - i0 / inf)
+        if t_z < t:
+            t_run = t_z
+    e = math.exp(-t_run / tau)
+    i1 = 0.0 if t_run < t else inf + (i0 - inf) * e
+    return t_run, i1, inf * t_run + (i0 - inf) * tau * (1.0 - e)
+
+
+def fast_decay_average(duty: float, omega: float, v_bus: float, inductance_h: float, m: MotorParams,
+                       drv: DriverParams, v_diode: float, periods: int = 80) -> tuple[float, float]:
+    """Mean armature current (A) and output torque (N m) of the L298 as the robot board drives it (PWM on EN, IN
+    setting the direction): on, the bus through two switches (drop v_drop_0 + r_drop |i|); off, every switch
+    open, the current returning to the bus through two flyback diodes (-(V + 2 v_diode)) until it reaches zero,
+    then the motor is open (coasts: discontinuous conduction). Exact piecewise exponentials over the period
+    (1 / pwm_hz) iterated to the periodic steady state; the torque is eta Kt i driving, Kt i / eta back-driven,
+    per segment. Duty 0 coasts (0 A). No current regulation: the L298 has none. Not in the loop yet (PINMAP.md)."""
+    if duty < 0.0:
+        i, t = fast_decay_average(-duty, -omega, v_bus, inductance_h, m, drv, v_diode, periods)
+        return -i, -t
+    R, ke, eta, kt = m.resistance, m.ke, m.gear_efficiency, m.kt
+    vd0, rd, L = drv.v_drop_0, drv.r_drop, inductance_h
+    T = 1.0 / drv.pwm_hz
+    e = ke * omega
+    if duty <= 0.0:
+        return 0.0, 0.0
+    i = 0.0
+    s_i = s_t = 0.0
+    for p in range(periods):
+        last = p == periods - 1
+        s_i = s_t = 0.0
+        for on, span in ((True, duty * T), (False, (1.0 - duty) * T)):
+            left = span
+            while left > 1e-15:
+                if i == 0.0:
+                    if not on:
+                        break                               # open bridge: the motor coasts
+                    if v_bus - e > vd0:
+                        s = 1.0
+                    elif v_bus - e < -vd0:
+                        s = -1.0
+                    else:
+                        break                               # inside the switches' threshold: no current
+                else:
+                    s = 1.0 if i > 0.0 else -1.0
+                a, b = ((v_bus - s * vd0 - e), R + rd) if on else ((-s * (v_bus + 2.0 * v_diode) - e), R)
+                t_run, i, q = _segment(i, a, b, L, left)
+                left -= t_run
+                if last:
+                    s_i += q
+                    s_t += q * (eta * kt if s * omega >= 0.0 else kt / eta)
+    return s_i / T, s_t / T

@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pytest
 
-from plant.motor import armature_current, motor_torque, motor_consts
+from plant.motor import armature_current, fast_decay_average, motor_torque, motor_consts
 from plant.profiles import load_robot
 
 PROF = load_robot()
@@ -127,3 +127,25 @@ def test_fast_decay_as_wired_is_far_from_the_plants_map():
     assert abs(float(t0)) < 1e-9 and brake < -1.0                         # coast against the plant's brake
     print(f"duty 0 at 6 rad/s: the plant brakes with {brake:+.2f} N m, the wired bridge coasts ({float(t0):+.2f})")
     assert math.isfinite(float(i0))
+
+
+@pytest.mark.parametrize("L", INDUCTANCES)
+def test_the_fast_decay_average_is_the_wired_switching_circuit(L):
+    """plant.motor.fast_decay_average (exact piecewise exponentials, iterated to the periodic steady state) against
+    the switching circuit above in its wired (fast-decay) mode, over duty x speed, at each inductance: mean current
+    within 0.5 % + 3 mA and mean torque within 0.5 % + 5 mN m (the circuit's 400 steps a period put the duty's edge
+    and the diodes' cut-off to within 1/400 of a period: ~0.25 % of the current). Both signs of the duty (the
+    bridge is symmetric), duty 0 coasts, and nothing caps the current at the L298's 2 A rating."""
+    d, w = np.meshgrid(DUTIES, SPEEDS, indexing="ij")
+    i_sw, t_sw, _, _ = _switching_average(d, w, L, "fast")
+    avg = np.vectorize(lambda dd, ww: fast_decay_average(dd, ww, V_BUS, L, M, DRV, V_F), otypes=[float, float])
+    i_av, t_av = avg(d, w)
+    assert np.all(np.abs(i_av - i_sw) <= 0.005 * np.abs(i_sw) + 0.003), np.max(np.abs(i_av - i_sw))
+    assert np.all(np.abs(t_av - t_sw) <= 0.005 * np.abs(t_sw) + 0.005), np.max(np.abs(t_av - t_sw))
+    i_neg, t_neg = avg(-d, -w)
+    assert np.array_equal(i_neg, -i_av) and np.array_equal(t_neg, -t_av)
+    assert fast_decay_average(0.0, 6.0, V_BUS, L, M, DRV, V_F) == (0.0, 0.0)
+    if L <= 1e-3:                                   # low inductance: full duty against the motion exceeds 2 A
+        assert np.max(np.abs(i_av)) > DRV.current_limit_a + 0.5
+    print(f"L {L * 1e3:.1f} mH: fast-decay average within {np.max(np.abs(i_av - i_sw)) * 1e3:.2f} mA and "
+          f"{np.max(np.abs(t_av - t_sw)) * 1e3:.2f} mN m of the circuit")
