@@ -3,8 +3,8 @@
 Averaged PWM model: the motor sees the mean bridge voltage d V_bus (continuous conduction, slow-decay
 equivalent), minus the bridge's drop |d| (v_drop_0 + r_drop |I|) while it conducts; the electrical time
 constant (L/R ~ 1 ms for this motor class) is below the 2 ms physics step and is neglected (quasi-static
-current). The 490 Hz ripple, discontinuous conduction at low duty and coast (fast-decay) modes are not
-modelled. Everything is referred to the wheel shaft: Ke, Kt in V s/rad and N m/A at the output.
+current). The PWM ripple, discontinuous conduction at low duty and coast (fast-decay) modes are not
+in this map; fast_decay_average computes the board's wired EN-PWM bridge with them (not yet in the loop). Everything is referred to the wheel shaft: Ke, Kt in V s/rad and N m/A at the output.
 """
 from __future__ import annotations
 
