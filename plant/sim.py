@@ -37,7 +37,7 @@ def controller_params_for(cfg: WorldConfig, params: ControllerParams) -> Control
     explicit ones (cfg.params: a spec's, --param), which win; CTRL_MODE and CTRL_RATE from the WorldConfig."""
     mode = CONTROLLER_NAMES[cfg.controller]
     return params.replace(**{"CTRL_MODE": mode, "CTRL_RATE": cfg.control_rate_hz, "ENC_CPR": effective_cpr(cfg),
-                             **profile_params(cfg.profile, cfg.robot_toml, cfg.scenario), **cfg.params})
+                             **profile_params(cfg.profile, cfg.robot_toml, cfg.scenario, cfg.ideal), **cfg.params})
 
 
 def run_closed_loop(cfg: WorldConfig, controller_params: ControllerParams) -> SimResult:

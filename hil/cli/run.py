@@ -13,6 +13,7 @@ from .. import settings
 from ..session import Session, SessionConfig
 from ..summary import format_table, session_rows
 from ..session import VerdictCriteria
+from plant.robot_ideal import IDEAL_HELP
 
 _DEFAULT = VerdictCriteria()
 
@@ -35,6 +36,7 @@ def add_session_arguments(p: argparse.ArgumentParser) -> None:
                         "/dev/pts/N, rfc2217://host:port, socket://host:port, labgrid:PLACE (a labgrid farm's "
                         "place, acquired for the session; see --coordinator) (default: sim)")
     settings.add_run_arguments(p)
+    p.add_argument("--ideal", nargs="?", const="all", default=None, metavar="LIST", help=IDEAL_HELP)
     p.add_argument("--io", default="serial", choices=("serial", "pins"),
                    help="serial: the plant's sensors reach the firmware as MAVLink frames (and a real board's "
                         "way); pins: under simavr the robot board's drivers read them on their pins "
@@ -99,7 +101,8 @@ def config_from_args(args) -> SessionConfig:
         reset_on_open=not args.no_reset, faults=list(args.fault), signing_key=args.signing_key,
         float64_twin=not args.no_float64_twin, verdict=verdict_from_args(args),
         overwrite=getattr(args, "overwrite", False), profile=args.profile, robot_toml=args.robot_toml,
-        io=getattr(args, "io", "serial"), pin_faults=list(getattr(args, "pin_fault", [])))
+        io=getattr(args, "io", "serial"), pin_faults=list(getattr(args, "pin_fault", [])),
+        ideal=getattr(args, "ideal", None) or "none")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -9,6 +9,7 @@ from pathlib import Path
 from plant.errors import PlantError
 from plant.params import ControllerParams
 from plant.profiles import profile
+from plant.robot_ideal import IDEAL_HELP, parse_ideal
 from plant.world import WorldConfig
 
 from .. import settings
@@ -23,7 +24,7 @@ JSON_KEYS = ("rms_position_error_m", "max_position_error_m", "rms_heading_error_
 # the body that ran (plant.world.config_body): wheel_radius_m, mass_total_kg, wheelbase_m, track_m, either profile
 BODY_JSON_KEY = "body"
 # printed in addition for --profile robot
-ROBOT_JSON_KEYS = ("profile", "heading_drift_deg", "saturation_s", "current_limit_s", "driver_peak_w", "slip_time_s",
+ROBOT_JSON_KEYS = ("profile", "ideal", "heading_drift_deg", "saturation_s", "current_limit_s", "driver_peak_w", "slip_time_s",
                    "slip_m", "electrical_energy_j", "battery_v_final", "battery_soc_used", "logic_battery_v_final",
                    "brownout_s", "encoder_edges_lost",
                    "ranger_timeouts", "lambda_hat_final", "lambda_hat_peak", "lambda_true_final")
@@ -42,6 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the `hil sim` options to a parser."""
     settings.add_run_arguments(parser, fields=SIM_SETTINGS, controllers=(*CONTROLLERS, "both"),
                                controller_default="both")
+    parser.add_argument("--ideal", nargs="?", const="all", default=None, metavar="LIST", help=IDEAL_HELP)
     parser.add_argument("--cruise", type=float, default=None, metavar="M/S",
                         help="cruise speed of the trajectory (default: the scenario's, 0.5 m/s, field 0.3; the robot "
                              "profile caps it at the 0.3 m/s its motors can follow, plant/robot.toml [trajectory])")
@@ -105,7 +107,10 @@ def run(args: argparse.Namespace) -> int:
         explicit = _overrides(args.param)                    # over the profile's table (hil.settings' precedence)
         cparams = ControllerParams.from_toml(**explicit)
         toml = str(args.robot_toml) if args.robot_toml is not None else None
-        if args.profile == "robot":                          # a bad file or rate is an argument error, before any run
+        ideal = parse_ideal(args.ideal)
+        if ideal and args.profile != "robot":
+            raise _ArgError("--ideal needs --profile robot (the paper profile is the ideal limit)")
+        if args.profile == "robot" and "rotor" not in ideal:  # a bad file or rate is an argument error, before any run
             from plant.robot_body import body_params
             from plant.robot_plant import check_physics_rate
             prof = profile(args.profile, toml)
@@ -114,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
         cfgs = [WorldConfig(scenario=args.scenario, controller=c, uncertainty=args.uncertainty, variation=args.variation,
                             seed=args.seed, control_rate_hz=args.rate, duration_s=args.duration, physics_rate_hz=physics,
                             sensor_noise=not args.no_noise, profile=args.profile, robot_toml=toml,
-                            scenario_overrides=overrides, params=explicit) for c in ctrls]
+                            scenario_overrides=overrides, params=explicit, ideal=ideal) for c in ctrls]
     except (_ArgError, PlantError) as exc:
         print(f"hil sim: error: {exc}", file=sys.stderr)
         return 2
@@ -127,11 +132,11 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(objs[ctrls[0]] if len(objs) == 1 else objs, indent=2))
     else:
         print(f"scenario {args.scenario}, uncertainty {args.uncertainty:g} ({args.variation}), seed {args.seed}, "
-              f"profile {args.profile}")
+              f"profile {args.profile}" + (f", ideal {results[ctrls[0]].metrics['ideal']}" if args.profile == "robot" else ""))
         print("body: " + ", ".join(f"{k} {v:.4g}" for k, v in body.items()))
         print(f"{'metric':28s}" + "".join(f"{k.upper():>14s}" for k in results))
         for key in keys:
-            if key not in ("profile", "lambda_hat_final", "lambda_hat_peak", "lambda_true_final"):
+            if key not in ("profile", "ideal", "lambda_hat_final", "lambda_hat_peak", "lambda_true_final"):
                 print(f"{key:28s}" + "".join(f"{r.metrics[key]:14.6g}" if r.metrics[key] is not None else f"{'-':>14s}"
                                              for r in results.values()))
     if args.plot:
