@@ -1,5 +1,8 @@
 """docs/robot.md's ideal-limit table: the field scenario's H2 and AH2 errors with each non-ideality switched alone
-(plant.robot_ideal), from the ideal limit and from the robot as built. Usage: .venv/bin/python tools/ideal_table.py [SEED]"""
+(plant.robot_ideal), from the ideal limit and from the robot as built. Usage: .venv/bin/python tools/ideal_table.py [SEED]
+
+May import: plant and the standard library.
+"""
 from __future__ import annotations
 
 import sys

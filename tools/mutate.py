@@ -9,6 +9,8 @@ tests running beside it. Per module, build/mutate/<module>.txt lists every survi
 summary line is printed. docs/mutation-equivalent.md justifies each survivor that is equivalent (no test can
 tell it from the original); the score leaves those out. Exit 0 when every module reaches --min-score
 (default 90) % killed, 1 when one does not, 2 when a run could not start.
+
+May import: the standard library (cosmic-ray is run and read, not the rig).
 """
 from __future__ import annotations
 

@@ -60,7 +60,7 @@ class RunningFarm:
         line = self.proc.stdout.readline() if ready else ""
         if not line:
             self.proc.kill()
-            raise AssertionError(f"hil farm up printed nothing: {self.proc.communicate()[1][-2000:]}")
+            raise AssertionError(f"hil farm up printed nothing: {self.proc.communicate(timeout=30)[1][-2000:]}")
         info = json.loads(line)
         self.address, self.places, self.state = info["coordinator"], info["places"], Path(info["state_dir"])
         self.env = {**os.environ, "LG_COORDINATOR": self.address}
@@ -109,7 +109,7 @@ class RunningFarm:
             code = self.proc.wait(60)
         except subprocess.TimeoutExpired:
             self.proc.kill()
-            code = self.proc.wait()
+            code = self.proc.wait(timeout=30)
         deadline = time.monotonic() + 5
         while time.monotonic() < deadline and any(alive(p) for p in below):
             time.sleep(0.1)
@@ -128,7 +128,7 @@ def kill_leftovers(farm: RunningFarm) -> None:
             farm.proc.wait(60)
         except subprocess.TimeoutExpired:
             farm.proc.kill()
-            farm.proc.wait()
+            farm.proc.wait(timeout=30)
         for pid in below:                    # only the farm's own programs, still there
             try:
                 cmd = Path(f"/proc/{pid}/cmdline").read_bytes()

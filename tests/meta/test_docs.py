@@ -30,7 +30,7 @@ def test_every_generated_table_is_the_file_it_came_from():
     kinds = {s.split()[0] for s in found}
     assert kinds >= {"sim-table", "ratios", "loop", "bench"}, kinds
     assert subprocess.run([str(ROOT / ".venv" / "bin" / "python"), str(ROOT / "tools" / "gen_docs.py"), "--check"],
-                          cwd=ROOT).returncode == 0
+                          cwd=ROOT, timeout=300).returncode == 0
 
 
 def test_a_figure_changed_by_hand_is_caught(tmp_path, monkeypatch):

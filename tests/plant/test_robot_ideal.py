@@ -131,5 +131,5 @@ def test_hil_sim_ideal_names_what_ran_and_refuses_bad_input():
     assert out["encoder_edges_lost"] is None                      # the parts' sensors did not run
     bad = _hil("sim", "--profile", "robot", "--ideal", "wheels", "--duration", "1")
     assert bad.returncode == 2 and "unknown non-ideality 'wheels'" in bad.stderr and len(bad.stderr.splitlines()) == 1
-    paper = _hil("sim", "--ideal", "--duration", "1")
+    paper = _hil("sim", "--profile", "paper", "--ideal", "--duration", "1")   # hil.settings: robot is the default
     assert paper.returncode == 2 and "--ideal needs --profile robot" in paper.stderr

@@ -25,12 +25,13 @@ def test_a_recording_carries_the_wall_clock_start_of_its_session(tmp_path, avr_e
     assert before <= started <= after
     stamp = datetime.strptime(meta["started_utc"], "%Y-%m-%dT%H:%M:%S.%fZ")
     assert abs(_utc_epoch(stamp) * 1e6 - started / 1000) <= 1.0       # the same instant, to the microsecond
-    r = subprocess.run([sys.executable, "-m", "hil", "info", str(rec)], cwd=ROOT, capture_output=True, text=True)
+    r = subprocess.run([sys.executable, "-m", "hil", "info", str(rec)], cwd=ROOT, capture_output=True, text=True,
+                       timeout=120)
     assert r.returncode == 0, r.stderr
     shown = meta["started_utc"].replace("T", " ").rstrip("Z")
     assert f"started:   {shown} UTC" in r.stdout
     j = subprocess.run([sys.executable, "-m", "hil", "info", str(rec), "--json"], cwd=ROOT, capture_output=True,
-                       text=True)
+                       text=True, timeout=120)
     assert json.loads(j.stdout)["started_utc"] == meta["started_utc"]
     # the messages stay a function of the session alone: two runs differ in their metadata, not in /events
     assert not any("started" in m["message"] for _, _, _, m in open_recording(rec).iter_messages(["/events"]))
