@@ -81,6 +81,9 @@ def replay_sim(rec, records: list[TxRecord], all_records: list[TxRecord], cfg: R
                     pins.feed_due(link.cycle)
                 take(advance_exactly(link, cycle))
                 link_ns = link.now_ns()
+                if out.rec is not None:     # the bridge's counters at the write: hil check's awake cycles
+                    out.rec.json("/link/bridge", {"link_ns": link_ns, "cycle": link.cycle,
+                                                  "sleep_cycles": link.sleep_cycles}, max(0, link_ns))
                 link.write(r.data)
                 out.tx(r.data, time.monotonic_ns(), link_ns, _count_tx(r.data, tx_decoder, result))
             end = (max(records[-1].link_ns, last_rx_ns(rec) or 0) if len(records) == len(all_records)

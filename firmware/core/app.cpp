@@ -2,6 +2,7 @@
 #include "app.h"
 #include "board.h"
 #include "build_id.h"
+#include "fault_inject.h"
 #include "mathf.h"
 
 /* HIL_STATUS_* and HIL_CONTROLLER_* come from the generated dialect header (mavlink_cfg.h) */
@@ -187,7 +188,7 @@ static void on_sensor_frame(App &app, const mavlink_message_t &msg)
     float torque[4];
     const uint32_t t0 = board_cycles();
     uint8_t status = pipeline_step(app.pipeline, app.model, in, torque);
-    const uint32_t cycles = board_cycles() - t0;
+    const uint32_t cycles = fault_step_report(board_cycles() - t0);
     board_motor_out(torque, app.pipeline.duty);
 
     if (app.timing.overrun_pending) status |= HIL_STATUS_OVERRUN;

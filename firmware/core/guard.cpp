@@ -5,6 +5,7 @@
 #include "guard.h"
 #include "mathf.h"
 #include "params_gen.h"
+#include "fault_inject.h"
 
 void ranges_clear(RangesState &r)
 {
@@ -94,7 +95,7 @@ static __attribute__((noinline)) uint8_t guard_push(const RangesState &r, const 
     }
     pq[0] = tb[0] + tb[1];
     pq[1] = tb[0] - tb[1];
-    return HIL_STATUS_BOUNDARY;
+    return fault_guard_status(HIL_STATUS_BOUNDARY);
 }
 
 uint8_t guard_apply(const RangesState &r, uint32_t now_us, const Model &m, float pq[2])

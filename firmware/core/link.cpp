@@ -2,6 +2,7 @@
  * mavlink_parse_char's state machine with the bad-CRC result kept visible). */
 #include "link.h"
 #include "board.h"
+#include "fault_inject.h"
 
 void link_init(Link &l)
 {
@@ -111,6 +112,7 @@ static uint8_t feed_header(Link &l)
         return 3;
     }
     board_uart_read_n(h + 3, HEADER_BYTES - 3);
+    fault_slow_header();
     /* from IDLE: STX starts the checksum and clears the MAVLink 1 flag; length, flags, seq, ids into
      * the message, each byte but STX into the checksum; the common tail: nothing received, parse_error 0 */
     mavlink_status_t *chan = mavlink_get_channel_status(MAVLINK_COMM_0);

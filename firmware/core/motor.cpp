@@ -9,6 +9,7 @@
  * whose quotient bits enter the dividend's low byte) and the per-step constants read once. */
 #include "motor.h"
 #include "mathf.h"
+#include "fault_inject.h"
 
 static const int16_t TICKS_MAX = 4000; /* |ticks| per interval taken into account (x MOTOR_KE_Q4_MAX < 2^31) */
 /* the narrow division's range: 2 den 2^8 shifted left once stays below 2^32 */
@@ -161,10 +162,10 @@ uint8_t motor_duties(const float torque[4], const int32_t ticks[4], float dt, ui
     const MotorStep k = motor_step(motor_ke_q4(dt, dt_nominal, m), (int32_t)battery_mv * MOTOR_U_PER_MV, m);
     const int16_t d0 = wheel_duty(torque[0], ticks[0], k), d1 = wheel_duty(torque[1], ticks[1], k);
     const int16_t d2 = wheel_duty(torque[2], ticks[2], k), d3 = wheel_duty(torque[3], ticks[3], k);
-    duty[0] = d0;
-    duty[1] = d1;
-    duty[2] = d2;
-    duty[3] = d3;
+    duty[0] = fault_duty(d0);
+    duty[1] = fault_duty(d1);
+    duty[2] = fault_duty(d2);
+    duty[3] = fault_duty(d3);
     /* a duty at full scale, |d| == PWM_MAX: d + PWM_MAX - 1 >= 2 PWM_MAX - 1 as unsigned (d >= -PWM_MAX) */
     const uint16_t lim = 2U * MH_PWM_MAX - 1U;
     saturated = (uint16_t)(d0 + MH_PWM_MAX - 1) >= lim || (uint16_t)(d1 + MH_PWM_MAX - 1) >= lim ||

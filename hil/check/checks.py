@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 
 from .tolerances import GROWTH_SIGNALS, SIGNALS, Tolerances
@@ -58,10 +59,20 @@ class CheckReport:
 
 
 def _le(items, name, group, value, limit, detail=""):
+    """value <= limit; None skips (no data); a NaN or infinity on either side fails, naming which side."""
     if value is None or limit is None:
         items.append(CheckItem(name, group, True, value, limit, detail or "no data", skipped=True))
         return
-    items.append(CheckItem(name, group, bool(value <= limit), float(value), float(limit), detail))
+    value, limit = float(value), float(limit)
+    if not math.isfinite(value):
+        items.append(CheckItem(name, group, False, value, limit, f"this run's figure is {value} (not a finite number: "
+                               f"a NaN or infinity in what the firmware sent or the recording holds); {detail}"))
+        return
+    if not math.isfinite(limit):
+        items.append(CheckItem(name, group, False, value, limit, f"the limit is {limit} (not a finite number: the "
+                               f"baseline's figure or the tolerance is NaN or infinite); {detail}"))
+        return
+    items.append(CheckItem(name, group, bool(value <= limit), value, limit, detail))
 
 
 def numerics_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[CheckItem]:
@@ -94,6 +105,8 @@ def numerics_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[Check
 def timing_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[CheckItem]:
     items: list[CheckItem] = []
     tm = fig["timing"]
+    if tm.get("board") == "host":
+        return host_timing_checks(tm, base, tol)
     io = tm.get("io", "serial")
     step_budget, loop_budget = tol.budget(tm["rate_hz"], io)
     which = " (pins mode: with the drivers' interrupt load)" if io == "pins" else ""
@@ -109,6 +122,28 @@ def timing_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[CheckIt
             _le(items, f"timing.{key}_vs_baseline", "timing", v,
                 None if b is None else b * (1 + pct / 100), f"baseline {b:g} + {pct:g} %{change}" if b is not None
                 else "the baseline has no such figure")
+    return items
+
+
+def host_timing_checks(tm: dict, base: dict | None, tol: Tolerances) -> list[CheckItem]:
+    """The host build's timing: its figures are nanoseconds of the host's clock, not AVR cycles, so they are
+    held to the control period ([timing.host]), and not to the baseline (other processes share the CPU)."""
+    items: list[CheckItem] = []
+    t = tol.data["timing"].get("host", {})
+    hz = tm.get("clock_hz") or 1e9
+    period = hz / tm["rate_hz"]
+    unit = "ns" if hz == 1e9 else f"ticks of {hz:g} Hz"
+    for key, series, frac in (("step", "HIL_ACTUATOR.step_cycles", "step_period_fraction"),
+                              ("loop", "HIL_TELEMETRY.loop_cycles", "loop_period_fraction")):
+        f = float(t.get(frac, 1.0))
+        _le(items, f"budget.host_{key}", "budget", tm[f"{key}_cycles_max"], period * f,
+            f"largest {series} on the host build ({unit} of the host's clock) against {f:g} of the "
+            f"{1e3 / tm['rate_hz']:g} ms period")
+    if base is not None:
+        items.append(CheckItem("timing.vs_baseline", "timing", True, None, None,
+                               "skipped: the host build's figures are the host clock's, which other processes "
+                               "share: not reproducible enough for a 2 % gate (check the AVR build for that)",
+                               skipped=True))
     return items
 
 
@@ -151,3 +186,64 @@ def tracking_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[Check
         _le(items, f"tracking.{key}_vs_baseline", "tracking", f[key], b[key] * (1 + pct) + float(slack),
             f"baseline {b[key]:.4g} + {100 * pct:g} % + {slack:g}")
     return items
+
+
+MEASURED_STATS = ("median", "p99", "max")
+
+
+def measured_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[CheckItem]:
+    """The rig's own timing (wire latency, awake cycles per kind of period) against the baseline, and the
+    firmware's self-report against it. A simavr run that cannot be measured fails; other targets skip."""
+    items: list[CheckItem] = []
+    m = fig.get("measured") or {}
+    t = tol.data["timing"].get("measured", {})
+    if not m.get("available"):
+        items.append(CheckItem("timing.measured", "timing", not m.get("sim"), None, None,
+                               f"no measured timing: {m.get('why') or 'not a simavr run'}", skipped=not m.get("sim")))
+        return items
+    per = fig["timing"].get("cycles_per_period") or (16e6 / fig["timing"]["rate_hz"])
+    worst_awake = max((k["max"] for k in m["awake"].values() if k["max"] is not None), default=None)
+    _le(items, "budget.awake_cycles_max", "budget", worst_awake, per,
+        "measured: the busiest period's awake cycles (bridge count) against the period's cycles")
+    _le(items, "selfreport.step_cycles_vs_wire_latency", "selfreport", m["reported_over_wire_max"],
+        float(t.get("reported_over_wire_cycles", 0)),
+        "reported HIL_ACTUATOR.step_cycles less the measured wire latency that contains the step, at worst"
+        + (f" (at {m['reported_over_wire_at_s']:.2f} s)" if m.get("reported_over_wire_at_s") is not None else ""))
+    _le(items, "selfreport.loop_cycles_vs_awake", "selfreport", m["loop_over_awake_max"],
+        float(t.get("reported_over_wire_cycles", 0)),
+        "reported HIL_TELEMETRY.loop_cycles less the measured awake cycles of its period, at worst")
+    bm = (base or {}).get("measured") or {}
+    if base is None:
+        return items
+    if not bm.get("available"):
+        items.append(CheckItem("timing.measured_vs_baseline", "timing", False, None, None,
+                               f"the baseline has no measured timing: {bm.get('why') or 'not measured'}"))
+        return items
+    pct = float(tol.data["timing"]["vs_baseline_pct"])
+    for stat in MEASURED_STATS:
+        _measured_vs(items, f"timing.wire_latency_cycles_{stat}_vs_baseline", m["latency"][stat],
+                     bm["latency"][stat], pct, "measured wire latency (frame's last byte in -> reply's first out)")
+    for kind, b in bm["awake"].items():
+        f = m["awake"].get(kind)
+        if f is None:
+            items.append(CheckItem(f"timing.awake_cycles[{kind}]_vs_baseline", "timing", False, None, None,
+                                   f"this run has no period of kind {kind}, the baseline has {b['n']}"))
+            continue
+        for stat in MEASURED_STATS:
+            _measured_vs(items, f"timing.awake_cycles[{kind}].{stat}_vs_baseline", f[stat], b[stat], pct,
+                         f"measured awake cycles per period ({kind}: {f['n']} periods)")
+    slack = float(t.get("selfreport_cycles", 200))
+    for stat in ("median", "max"):
+        v, b = m["unaccounted"][stat], bm["unaccounted"][stat]
+        rep_v = fig["timing"].get(f"step_cycles_{stat}")
+        _le(items, f"selfreport.unaccounted_cycles_{stat}_vs_baseline", "selfreport", v,
+            None if b is None else b + slack,
+            f"wire latency less the reported step: {stat} {v:g} here against {b:g} in the baseline + {slack:g} "
+            f"(reported step {stat} {rep_v}, measured latency {stat} {m['latency'][stat]:g})"
+            if v is not None and b is not None else "no step matched")
+    return items
+
+
+def _measured_vs(items, name, v, b, pct, what):
+    change = f" (this build {v - b:+.0f} cycles, {100 * (v - b) / b:+.2f} %)" if b and v is not None else ""
+    _le(items, name, "timing", v, None if b is None else b * (1 + pct / 100), f"{what}: baseline {b} + {pct:g} %{change}")

@@ -42,7 +42,10 @@ def signal_errors(t_s, firmware, reference, rel_floor: float, window: float) -> 
     k = max(1, int(math.ceil(window * n)))
     first, last = float(per_sample[:k].mean()), float(per_sample[-k:].mean())
     t = np.asarray(t_s, dtype=np.float64)
-    slope = float(np.polyfit(t, per_sample, 1)[0]) if n >= 3 and np.ptp(t) > 0 else 0.0
+    if not np.all(np.isfinite(per_sample)):
+        slope = float("nan")            # a NaN in the firmware's output: every figure of it says so
+    else:
+        slope = float(np.polyfit(t, per_sample, 1)[0]) if n >= 3 and np.ptp(t) > 0 else 0.0
     return {
         "n": int(n),
         "max_abs": float(err.max()),
@@ -81,7 +84,11 @@ def timing_figures(run: RunData) -> dict:
     """Step and loop cycles of a recording (hil.timing.timing_figures, the session summary's function)."""
     from ..timing import timing_figures as figures_of
 
-    return {**figures_of(run.actuators, run.telemetry, 0, rate_hz(run)), "io": run.session.get("io") or run.replay.get("io") or "serial"}
+    fw = run.firmware or {}
+    board = fw.get("board") or ("host" if (run.replay.get("target") or run.session.get("target")) == "host" else "avr")
+    return {**figures_of(run.actuators, run.telemetry, 0, rate_hz(run)),
+            "io": run.session.get("io") or run.replay.get("io") or "serial", "board": board,
+            "clock_hz": meta_number(fw, "hil.firmware", "cycle_hz", float, None, minimum=1)}
 
 
 def timing_deltas(run: RunData, base: RunData) -> dict:
@@ -91,6 +98,49 @@ def timing_deltas(run: RunData, base: RunData) -> dict:
     return {"step_cycles": step_deltas(run.actuators, base.actuators, "step_cycles"),
             "loop_cycles": step_deltas(run.telemetry, base.telemetry, "loop_cycles"),
             "per_stage": None}
+
+
+def _stats(values) -> dict:
+    vals = list(values)
+    if not vals:
+        return {"n": 0, "median": None, "p99": None, "max": None}
+    return {"n": len(vals), "median": percentile(vals, 50), "p99": percentile(vals, 99), "max": float(max(vals))}
+
+
+def measured_figures(run: RunData) -> dict:
+    """The rig's own timing figures (hil.check.measured) and the firmware's self-report held against them.
+
+    ``latency``: wire latency per step; ``unaccounted``: wire latency less the step_cycles the firmware
+    reported for that step (what the parser and the reply's start take; grows when the report lies);
+    ``reported_over_wire_max``: the most a reported step exceeds the wire latency that contains it (<= 0
+    for an honest build); ``awake``: awake cycles per period, per kind of period; ``loop_over_awake_max``:
+    the most a reported HIL_TELEMETRY.loop_cycles exceeds its period's awake cycles."""
+    m = run.measured or {"available": False, "why": "not measured"}
+    target = run.replay.get("target") or run.session.get("target") or ""
+    out: dict[str, Any] = {"available": bool(m.get("available")), "why": m.get("why"), "target": target,
+                           "sim": target == "sim"}
+    if not m.get("available"):
+        return out
+    lat = {x["time_us"]: x["latency_cycles"] for x in m["latency"]}
+    step = {int(a["time_us"]): a["step_cycles"] for a in run.actuators}
+    both = [t for t in lat if t in step]
+    out["latency"] = _stats(lat.values())
+    out["unaccounted"] = _stats(lat[t] - step[t] for t in both)
+    over = [(step[t] - lat[t], t) for t in both]
+    worst = max(over) if over else None
+    out["reported_over_wire_max"] = None if worst is None else float(worst[0])
+    out["reported_over_wire_at_s"] = None if worst is None else worst[1] / 1e6
+    out["steps_matched"] = len(both)
+    kinds: dict[str, list[int]] = {}
+    for p in m["periods"]:
+        kinds.setdefault(p["kind"], []).append(p["awake_cycles"])
+    out["awake"] = {k: _stats(v) for k, v in sorted(kinds.items())}
+    awake = {p["time_us"]: p["awake_cycles"] for p in m["periods"]}
+    loops = [(int(t["loop_cycles"]) - awake[int(t["time_us"])], int(t["time_us"])) for t in run.telemetry
+             if int(t["time_us"]) in awake]
+    out["loop_over_awake_max"] = float(max(loops)[0]) if loops else None
+    out["periods_without_counters"] = m.get("periods_without_counters", 0)
+    return out
 
 
 def elf_sizes(elf: Path) -> dict:
@@ -157,7 +207,7 @@ def tracking_figures(run: RunData) -> dict:
 
 def figures(run: RunData, tol: Tolerances, elf: Path | None = None) -> dict:
     """All figures of one recording."""
-    return {"numerics": numerics_figures(run, tol), "timing": timing_figures(run),
+    return {"numerics": numerics_figures(run, tol), "timing": timing_figures(run), "measured": measured_figures(run),
             "resources": resource_figures(run, elf), "tracking": tracking_figures(run),
             "run": {"scenario": run.session.get("scenario") or _nested(run.replay, "scenario"),
                     "controller": run.session.get("controller") or _nested(run.replay, "controller"),

@@ -42,6 +42,8 @@ class RunData:
     golden: dict[str, str]
     truncated: bool
     damage: str | None
+    measured: dict | None = None     # hil.check.measured.measure: wire latency and awake cycles (simavr runs)
+    firmware: dict | None = None     # the hil.firmware metadata (board, cycle_hz, ...)
 
 
 def load_run(path: Path, until_s: float | None = None) -> RunData:
@@ -70,7 +72,16 @@ def _until(run: RunData, until_s: float) -> RunData:
                    [m for m in run.frames if m["time_us"] <= lim],
                    [m for m in run.truth if m["t"] * 1e6 <= lim + 0.5],
                    [m for m in run.reference if m["time_us"] <= lim],
-                   run.session, run.replay, run.golden, run.truncated, run.damage)
+                   run.session, run.replay, run.golden, run.truncated, run.damage,
+                   _measured_until(run.measured, lim), run.firmware)
+
+
+def _measured_until(measured: dict | None, lim: float) -> dict | None:
+    if not measured or not measured.get("available"):
+        return measured
+    return {**measured, "latency": [m for m in measured["latency"] if m["time_us"] <= lim],
+            # a period runs from its frame to the next one: the one starting at lim ends past it
+            "periods": [m for m in measured["periods"] if m["time_us"] < lim]}
 
 
 @functools.lru_cache(maxsize=8)
@@ -111,8 +122,28 @@ def _load_run_cached(path_str: str, size: int, mtime_ns: int) -> RunData:
         reference = reference_outputs(read_tx_records(rec), read_board_sensors(rec))
     except UserError as exc:
         raise CheckError(f"cannot recompute the reference for {path}: {exc.problem}", exc.fix)
+    firmware = rec.metadata.get("hil.firmware", {})
     return RunData(actuators, telemetry, frames, truth, reference, meta_session, meta_replay,
-                   rec.metadata.get("hil.golden", {}), rec.truncated, rec.damage)
+                   rec.metadata.get("hil.golden", {}), rec.truncated, rec.damage,
+                   _measure(rec, meta_session, meta_replay, firmware), firmware)
+
+
+def _measure(rec, session: dict, replay: dict, firmware: dict) -> dict:
+    """The rig's own timing figures of a recording (hil.check.measured), from its raw bytes and counters."""
+    from ..params import DEFAULT_BAUD, F_CPU_HZ
+    from ..replay import read_tx_records
+    from .measured import BRIDGE_TOPIC, measure
+
+    rx = [p for _, _, _, p in rec.iter_messages(["/link/rx"])] if "/link/rx" in rec.channels else []
+    counters = {}
+    if BRIDGE_TOPIC in rec.channels:
+        for _, _, _, m in rec.iter_messages([BRIDGE_TOPIC]):
+            counters[int(m["cycle"])] = (int(m["cycle"]), int(m["sleep_cycles"]))
+    freq = meta_number(firmware, "hil.firmware", "cycle_hz", int, F_CPU_HZ, minimum=1)
+    baud = (meta_number(replay, "hil.replay", "baud", int, None, minimum=1)
+            or meta_number(session, "hil.session", "baud", int, DEFAULT_BAUD, minimum=1))
+    tx = [(r.link_ns, r.data) for r in read_tx_records(rec)]
+    return measure(tx, rx, counters, freq, baud)
 
 
 def meta_number(meta: dict, section: str, key: str, cast=float, default=None, minimum: float | None = None):

@@ -44,7 +44,8 @@ def timing_lines(rep: CheckReport) -> list[str]:
     if not tm:
         return []
     base = (rep.baseline_figures or {}).get("timing")
-    lines = ["timing (cycles" + (", this build against the baseline; + is slower)" if base else "; no baseline)")]
+    unit = "ns of the host's clock, reported" if tm.get("board") == "host" else "cycles, reported"
+    lines = [f"timing ({unit}" + (", this build against the baseline; + is slower)" if base else "; no baseline)")]
     for series in ("step_cycles", "loop_cycles"):
         cells = []
         for stat in ("median", "p99", "max"):
@@ -67,6 +68,29 @@ def timing_lines(rep: CheckReport) -> list[str]:
                      f"smallest change {d['smallest_change']:+d}")
     if rep.timing_deltas is not None:
         lines.append("  per stage: not available (the firmware reports the step's and the loop's totals only)")
+    return lines + measured_lines(rep)
+
+
+def measured_lines(rep: CheckReport) -> list[str]:
+    """The rig's own timing figures beside the firmware's, saying which is which."""
+    m = rep.figures.get("measured") or {}
+    lines = ["figures: step_cycles, loop_cycles, stack high-water are REPORTED by the firmware; wire latency and "
+             "awake cycles are MEASURED by the rig (bridge cycle stamps and sleep count)"]
+    if not m.get("available"):
+        return lines + [f"  measured: none ({m.get('why') or 'not a simavr run'})"]
+    bm = (rep.baseline_figures or {}).get("measured") or {}
+
+    def cells(f, b):
+        out = []
+        for stat in ("median", "p99", "max"):
+            v, w = f.get(stat), (b or {}).get(stat)
+            out.append(f"{stat} {_fmt(v)}" if w is None or v is None else f"{stat} {w:.0f} -> {v:.0f} ({v - w:+.0f})")
+        return "   ".join(out)
+
+    lines.append(f"  wire latency   {cells(m['latency'], bm.get('latency'))}  ({m['latency']['n']} steps)")
+    lines.append(f"  unaccounted    {cells(m['unaccounted'], bm.get('unaccounted'))}  (latency - reported step)")
+    for kind, f in m["awake"].items():
+        lines.append(f"  awake {kind:<24} {cells(f, (bm.get('awake') or {}).get(kind))}  ({f['n']} periods)")
     return lines
 
 

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import UserError
-from .checks import CheckItem, CheckReport, numerics_checks, resource_checks, timing_checks, tracking_checks
+from .checks import (CheckItem, CheckReport, measured_checks, numerics_checks, resource_checks, timing_checks,
+                     tracking_checks)
 from .figures import figures, timing_deltas
 from .loading import CheckError, load_run
 from .rerun import closed_loop_tracking
@@ -27,6 +28,7 @@ class CheckConfig:
     overwrite: bool = False             # replace an existing keep_replay file
     until_s: float | None = None        # check only frames up to this time (file and baseline alike)
     max_slowdown_pct: float | None = None   # None: [timing] vs_baseline_pct of the tolerances
+    allow_truncated: bool = False       # a truncated recording checked up to its last chunk passes (else fails)
 
 
 def run_check(cfg: CheckConfig) -> CheckReport:
@@ -93,6 +95,11 @@ def run_check(cfg: CheckConfig) -> CheckReport:
             tmpdir.cleanup()
     if fig["run"]["truncated"]:
         notes.append(f"the recording is truncated ({fig['run']['damage']}): checked up to its last complete chunk")
+        replies.insert(0, CheckItem("recording.complete", "recording", cfg.allow_truncated, None, None,
+                                    f"the recording is truncated ({fig['run']['damage']}): "
+                                    + ("checked up to its last complete chunk, as --allow-truncated asks"
+                                       if cfg.allow_truncated else "what it lost is unchecked; give "
+                                       "--allow-truncated to judge the part that survived")))
     base = deltas = None
     if baseline is not None:
         brun = load_run(Path(baseline), cfg.until_s)
@@ -103,7 +110,7 @@ def run_check(cfg: CheckConfig) -> CheckReport:
             if a and b and a != b:
                 raise CheckError(f"the baseline's {key} is {b}, the recording's {a}",
                                  f"pick the golden recording of {a} (recordings/golden/)")
-    items = (replies + numerics_checks(fig, base, tol) + timing_checks(fig, base, tol)
+    items = (replies + numerics_checks(fig, base, tol) + timing_checks(fig, base, tol) + measured_checks(fig, base, tol)
              + resource_checks(fig, base, tol) + tracking_checks(fig, base, tol))
     if fig["run"]["actuators"] == 0:
         raise CheckError(f"{target} holds no HIL_ACTUATOR replies to check", "record a session that ran")

@@ -21,6 +21,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-slowdown", type=float, default=None, metavar="PERCENT",
                    help="largest allowed growth of step and loop cycles (median, p99, max) against the baseline "
                         "(default: [timing] vs_baseline_pct of the tolerances, 2 %%)")
+    p.add_argument("--allow-truncated", action="store_true",
+                   help="check a truncated recording up to its last complete chunk (without it a truncated file fails)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("--junit", type=Path, default=None, help="write JUnit XML (one testcase per check) to this file")
     p.add_argument("--overwrite", action="store_true",
@@ -48,7 +50,8 @@ def run(args) -> int:
     try:
         rep = run_check(CheckConfig(file=args.file, firmware=args.firmware, baseline=args.baseline,
                                     tolerances=args.tolerances, keep_replay=args.keep_replay, overwrite=args.overwrite,
-                                    until_s=args.until, max_slowdown_pct=args.max_slowdown))
+                                    until_s=args.until, max_slowdown_pct=args.max_slowdown,
+                                    allow_truncated=args.allow_truncated))
     except CheckError as exc:
         if args.junit:
             failed = _write_junit(args, junit_xml(None, f"could not check: {exc}", str(args.file)))

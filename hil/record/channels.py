@@ -182,10 +182,24 @@ REFERENCE_STEP = ChannelSpec("/reference/step", JSON_ENCODING, "hil.ReferenceSte
                              REFERENCE_STEP_SCHEMA, "float64 reference outputs")
 EVENTS = ChannelSpec("/events", JSON_ENCODING, "foxglove.Log", FOXGLOVE_LOG_SCHEMA,
                      "faults, resets, parameter changes")
+# the simavr bridge's own counters at each rig write: what hil check measures awake cycles from
+BRIDGE_COUNTERS_SCHEMA = {
+    "title": "hil.BridgeCounters",
+    "description": "The simavr bridge's cycle counter and its count of cycles the CPU slept, at one rig write.",
+    "type": "object",
+    "properties": {
+        "link_ns": {"type": "integer", "description": "emulated ns of the write"},
+        "cycle": {"type": "integer", "description": "AVR cycle of the write (since power-on)"},
+        "sleep_cycles": {"type": "integer", "description": "cycles the CPU slept since power-on (bridge count)"},
+    },
+    "required": ["link_ns", "cycle", "sleep_cycles"],
+}
+BRIDGE_COUNTERS = ChannelSpec("/link/bridge", JSON_ENCODING, "hil.BridgeCounters", BRIDGE_COUNTERS_SCHEMA,
+                              "simavr bridge: cycle and slept cycles at each rig write")
 
 RAW_CHANNELS = {"tx": RAW_TX, "rx": RAW_RX}
-JSON_CHANNELS = {spec.topic: spec for spec in (PLANT_TRUTH, REFERENCE_STEP, EVENTS)}
-FIXED_CHANNELS = (RAW_TX, RAW_RX, PLANT_TRUTH, REFERENCE_STEP, EVENTS)
+JSON_CHANNELS = {spec.topic: spec for spec in (PLANT_TRUTH, REFERENCE_STEP, EVENTS, BRIDGE_COUNTERS)}
+FIXED_CHANNELS = (RAW_TX, RAW_RX, PLANT_TRUTH, REFERENCE_STEP, EVENTS, BRIDGE_COUNTERS)
 
 
 def mavlink_topic(direction: str, msg_name: str) -> str:

@@ -102,12 +102,14 @@ class Session:
                       scene=scene, forward=self.forwarder)
         if self.worker.threaded and cfg.kind == "sim" and self.faults is None:
             # the rig's decoder sees exactly the tap's bytes, one chunk per run: the tap records its messages
-            link = TapLink(link, on_tx=partial(self.worker.post, tap.tx))
+            link = TapLink(link, on_tx=partial(self.worker.post, tap.tx),
+                           on_counters=partial(self.worker.post, tap.counters))
             self.port.on_decoded = partial(self.worker.post, tap.rx)
         elif self.worker.threaded:
-            link = TapLink(link, on_tx=partial(self.worker.post, tap.tx), on_rx=partial(self.worker.post, tap.rx))
+            link = TapLink(link, on_tx=partial(self.worker.post, tap.tx), on_rx=partial(self.worker.post, tap.rx),
+                           on_counters=partial(self.worker.post, tap.counters))
         else:
-            link = TapLink(link, on_tx=tap.tx, on_rx=tap.rx)
+            link = TapLink(link, on_tx=tap.tx, on_rx=tap.rx, on_counters=tap.counters)
         if self.faults is not None:
             link = self.faults.wrap_link(link, log=self._log)
         self.port.link = link

@@ -56,6 +56,12 @@ class WireTap:
             for step in steps:
                 self.on_step(step)
 
+    def counters(self, link_ns: int, cycle: int, sleep_cycles: int) -> None:
+        """The simavr bridge's cycle and slept-cycle counts at a write (hil check's awake cycles)."""
+        if self.recorder is not None:
+            self.recorder.json("/link/bridge", {"link_ns": link_ns, "cycle": cycle, "sleep_cycles": sleep_cycles},
+                               max(0, link_ns))
+
     def rx(self, chunk, msgs=None) -> None:
         """What the firmware sent; ``msgs``: the messages already decoded from exactly this stream (the
         rig's own decoder, when nothing lies between it and the wire), else decoded here."""

@@ -83,9 +83,18 @@ static const uint32_t BOOT_MAGIC = 0x4D48494CUL; /* "MHIL" */
 #define MH_ISR_ENTER "push r24\n\tin r24, __SREG__\n\tpush r24\n\tpush r30\n\tpush r31\n\t"
 #define MH_ISR_LEAVE "pop r31\n\tpop r30\n\tpop r24\n\tout __SREG__, r24\n\tpop r24\n\treti\n\t"
 
+/* the RX-interrupt cost fault (core/fault_inject.h): N x 3 cycles more per received byte */
+#ifdef MH_FAULT_RX_ISR_LOOPS
+#define MH_STR2(x) #x
+#define MH_STR(x) MH_STR2(x)
+#define MH_RX_ISR_FAULT "ldi r24, " MH_STR(MH_FAULT_RX_ISR_LOOPS) "\n\t2:\n\tdec r24\n\tbrne 2b\n\t"
+#else
+#define MH_RX_ISR_FAULT ""
+#endif
+
 ISR(USART0_RX_vect, ISR_NAKED)
 {
-    asm volatile(MH_ISR_ENTER
+    asm volatile(MH_ISR_ENTER MH_RX_ISR_FAULT
                  "lds r24, %[ucsra]\n\t"
                  "andi r24, %[err]\n\t"
                  "lds r24, %[udr]\n\t" /* read in any case: it clears the interrupt */

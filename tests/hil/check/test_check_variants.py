@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from hil.check import CheckConfig, format_report, run_check
+from helpers.firmware import build_variants
 
 ROOT = Path(__file__).resolve().parents[3]
 GOLDEN = ROOT / "recordings" / "golden" / "rect-ah2.mcap"
@@ -34,20 +35,7 @@ UNTIL_S = 5.0          # the first 5 s of the golden run (file and baseline alik
 @pytest.fixture(scope="session")
 def variant_elfs() -> dict[str, Path]:
     """Build the fault variants in parallel (incremental: a second run only relinks if needed)."""
-    procs = {}
-    for name, args in VARIANTS.items():
-        build = ROOT / "build" / "variants" / name
-        procs[name] = (build, subprocess.Popen(
-            ["make", "--no-print-directory", "-C", str(ROOT / "firmware"), f"BUILD={build}",
-             f"PYTHON={ROOT / '.venv' / 'bin' / 'python'}", *args, "avr"],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
-    elfs = {}
-    for name, (build, proc) in procs.items():
-        out, _ = proc.communicate(timeout=300)
-        if proc.returncode != 0:
-            pytest.fail(f"building firmware VARIANT={name} failed:\n{out[-2000:]}")
-        elfs[name] = build / "avr" / "mecanum_hil.elf"
-    return elfs
+    return build_variants(VARIANTS, ROOT)
 
 
 @pytest.fixture(scope="session")
