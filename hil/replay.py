@@ -329,11 +329,14 @@ def reference_params(changes: dict[str, float]):
     return ControllerParams.from_toml(**changes)
 
 
-def iter_reference(records: list[TxRecord], notes: list[str] | None = None, board: dict[int, dict] | None = None):
+def iter_reference(records: list[TxRecord], notes: list[str] | None = None, board: dict[int, dict] | None = None,
+                   losses: set[int] | None = None):
     """Run the float64 reference on recorded rig->firmware bytes: yields (record, messages, step or None).
 
     ``board``: HIL_BOARD_SENSORS by time_us (pins mode): each frame is stepped on what the board's drivers
-    read, and the ranges they report as new are stored for that step first, as the firmware does."""
+    read, and the ranges they report as new are stored for that step first, as the firmware does.
+    ``losses``: time_us of the frames the firmware stepped first after declaring a link loss (its clock's
+    decision, which the bytes do not carry): the reference enters loss before them, as the firmware had."""
     from plant.reference import Pipeline
 
     changes: dict[str, float] = {}
@@ -359,6 +362,8 @@ def iter_reference(records: list[TxRecord], notes: list[str] | None = None, boar
                 pipe.set_ranges(int(m.time_us), list(m.range_mm))
             elif kind == "HIL_SENSOR_FRAME":
                 frame = frame_dict(m)
+                if losses and frame["time_us"] in losses:
+                    pipe.enter_link_loss()
                 read = board.get(frame["time_us"]) if board else None
                 if read is not None and int(read["flags"]) & BOARD_RANGES_NEW:
                     pipe.set_ranges(frame["time_us"], [int(v) for v in read["range_mm"]])
@@ -377,7 +382,8 @@ def _replay_reference(records: list[TxRecord], out: _Output, result: ReplayResul
             result.reference_steps += 1
 
 
-def reference_outputs(records: list[TxRecord], board: dict[int, dict] | None = None) -> list[dict]:
+def reference_outputs(records: list[TxRecord], board: dict[int, dict] | None = None,
+                      losses: set[int] | None = None) -> list[dict]:
     """The float64 reference's step outputs (JSON dicts) on the recorded rig->firmware bytes (and, in
-    pins mode, the board's own readings: ``board``, see iter_reference)."""
-    return [step for _, _, steps in iter_reference(records, board=board) for step in steps]
+    pins mode, the board's own readings: ``board``; the firmware's link losses: ``losses``; see iter_reference)."""
+    return [step for _, _, steps in iter_reference(records, board=board, losses=losses) for step in steps]

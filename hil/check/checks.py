@@ -102,6 +102,45 @@ def numerics_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[Check
     return items
 
 
+def link_loss_items(fig: dict) -> list[CheckItem]:
+    """The firmware's link losses, named and counted: their LINK_LOSS replies are left out of every comparison
+    (no step ran), and the reference entered loss before the frame each ended on, as the firmware had."""
+    ll = fig["run"].get("link_losses") or {}
+    if not ll.get("episodes"):
+        return []
+    at = ", ".join(f"{t:.2f}" for t in ll["resumed_at_s"][:8]) + (" ..." if ll["episodes"] > 8 else "")
+    return [CheckItem("link.losses", "link", True, float(ll["episodes"]), None,
+                      f"{ll['episodes']} link-loss episodes declared by the firmware: {ll['loss_replies']} LINK_LOSS "
+                      f"replies left out of the comparison; the reference re-baselined with the firmware at the "
+                      f"frames of {at} s")]
+
+
+def discrete_checks(fig: dict, tol: Tolerances) -> list[CheckItem]:
+    """Duties and the HIL_STATUS bits the reference computes, against the reference ([numerics.duty], [status])."""
+    items: list[CheckItem] = []
+    d, t = fig["discrete"]["duty"], tol.data["numerics"].get("duty", {})
+    if not d["n"]:
+        items.append(CheckItem("numerics.duty", "numerics", False, None, None,
+                               "no firmware duty matched a reference step"))
+    else:
+        why = "" if d["nonzero_in_reference"] else " (every duty 0 in the reference too: no battery reading)"
+        _le(items, "numerics.duty.max_abs_counts", "numerics", d["max_abs_counts"], t.get("max_abs_counts", 1),
+            f"largest |fw - ref| duty, PWM counts, over {d['n']} wheel duties{why}")
+        _le(items, "numerics.duty.off_by_one_fraction", "numerics", d["off_by_one_fraction"],
+            t.get("off_by_one_fraction", 0.005), f"share of wheel duties one count off the reference ({d['off_by_one']})")
+        _le(items, "numerics.duty.dead_band_mismatches", "numerics", d["dead_band_mismatches"],
+            t.get("dead_band_mismatches", 0), "duties the firmware zeroes where the reference drives, or drives "
+            "where it is 0" + (f" (first at {d['dead_band_first_at_s']:.2f} s)" if d["dead_band_first_at_s"] is not None
+                               else ""))
+    limit = tol.data.get("status", {}).get("mismatching_steps", 0)
+    for name, st in fig["discrete"]["status"].items():
+        where = f", first at {st['first_at_s']:.2f} s" if st["first_at_s"] is not None else ""
+        _le(items, f"status.{name}", "status", st["mismatches"], limit,
+            f"steps where HIL_STATUS_{name} differs from the reference's (set: firmware {st['firmware_set']}, "
+            f"reference {st['reference_set']}{where})")
+    return items
+
+
 def timing_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[CheckItem]:
     items: list[CheckItem] = []
     tm = fig["timing"]
@@ -116,8 +155,15 @@ def timing_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[CheckIt
         f"largest HIL_TELEMETRY.loop_cycles against the budget at {tm['rate_hz']:g} Hz{which}")
     if base is not None:
         pct = float(tol.data["timing"]["vs_baseline_pct"])
+        realtime = [name for name, f in (("this run", fig), ("the baseline", base)) if f["run"].get("realtime")]
         for key in TIMING_GATED:
             b, v = base["timing"].get(key), tm.get(key)
+            if realtime and not key.endswith("_median"):
+                items.append(CheckItem(f"timing.{key}_vs_baseline", "timing", True, v, b, f"skipped: {realtime[0]} "
+                                       "ran in real time, where the UART's interrupts land in the step at instants the "
+                                       "host's clock sets: its p99 and max are not the build's; the median (AVR "
+                                       "cycles) is gated", skipped=True))
+                continue
             change = f" (this build {v - b:+.0f} cycles, {100 * (v - b) / b:+.2f} %)" if b and v is not None else ""
             _le(items, f"timing.{key}_vs_baseline", "timing", v,
                 None if b is None else b * (1 + pct / 100), f"baseline {b:g} + {pct:g} %{change}" if b is not None
@@ -211,9 +257,15 @@ def measured_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[Check
         + (f" (at {m['reported_over_wire_at_s']:.2f} s)" if m.get("reported_over_wire_at_s") is not None else ""))
     _le(items, "selfreport.loop_cycles_vs_awake", "selfreport", m["loop_over_awake_max"],
         float(t.get("reported_over_wire_cycles", 0)),
-        "reported HIL_TELEMETRY.loop_cycles less the measured awake cycles of its period, at worst")
+        "reported HIL_TELEMETRY.loop_cycles less the measured awake cycles of its period and the next, at worst")
     bm = (base or {}).get("measured") or {}
     if base is None:
+        return items
+    if not bm.get("available") and base["run"].get("realtime"):
+        items.append(CheckItem("timing.measured_vs_baseline", "timing", True, None, None,
+                               "skipped: the baseline ran in real time (no emulator counted its cycles); this run's "
+                               "measured figures are held to the budget and to its own self-report above",
+                               skipped=True))
         return items
     if not bm.get("available"):
         items.append(CheckItem("timing.measured_vs_baseline", "timing", False, None, None,

@@ -80,6 +80,57 @@ def numerics_figures(run: RunData, tol: Tolerances) -> dict:
     return out
 
 
+# HIL_STATUS bits the float64 reference computes (plant/reference/pipeline.py); the others (LINK_LOSS, OVERRUN,
+# SENSOR_FAULT) come from the board and the link, which the reference does not model
+REFERENCE_STATUS_BITS = ("ACTIVE", "BOUNDARY", "SATURATED", "RANGES_STALE", "DUTY_SATURATED")
+
+
+def discrete_figures(run: RunData) -> dict:
+    """Duties and HIL_STATUS bits of each step against the reference step with the same time_us.
+
+    duty: the largest count difference, how many wheel duties are off by one (float32 and float64 on
+    either side of a rounding boundary), and how many the firmware zeroes where the reference drives or
+    drives where the reference is 0 (a dead band of another width); status: per bit the reference
+    computes, the steps where firmware and reference disagree (and the first of them)."""
+    from plant.wire import HilStatus
+
+    by_time = {}
+    for step in run.reference:
+        by_time.setdefault(int(step["time_us"]), step)
+    n = worst = off1 = dead = nonzero = 0
+    dead_at = None
+    bits = {name: int(HilStatus[name]) for name in REFERENCE_STATUS_BITS}
+    status = {name: {"mismatches": 0, "first_at_s": None, "firmware_set": 0, "reference_set": 0} for name in bits}
+    steps = 0
+    for a in run.actuators:
+        r = by_time.get(int(a["time_us"]))
+        if r is None:
+            continue
+        steps += 1
+        for f, g in zip(a.get("duty") or (), r.get("duty") or ()):
+            n += 1
+            d = abs(int(f) - int(g))
+            worst = max(worst, d)
+            off1 += d == 1
+            nonzero += g != 0
+            if (f == 0) != (g == 0):
+                dead += 1
+                dead_at = a["time_us"] / 1e6 if dead_at is None else dead_at
+        for name, bit in bits.items():
+            fw, ref = bool(a["status"] & bit), bool(int(r["status"]) & bit)
+            st = status[name]
+            st["firmware_set"] += fw
+            st["reference_set"] += ref
+            if fw != ref:
+                st["mismatches"] += 1
+                if st["first_at_s"] is None:
+                    st["first_at_s"] = a["time_us"] / 1e6
+    return {"duty": {"n": n, "nonzero_in_reference": nonzero, "max_abs_counts": worst if n else None,
+                     "off_by_one": off1, "off_by_one_fraction": off1 / n if n else None,
+                     "dead_band_mismatches": dead, "dead_band_first_at_s": dead_at},
+            "status": status, "steps": steps}
+
+
 def timing_figures(run: RunData) -> dict:
     """Step and loop cycles of a recording (hil.timing.timing_figures, the session summary's function)."""
     from ..timing import timing_figures as figures_of
@@ -114,7 +165,8 @@ def measured_figures(run: RunData) -> dict:
     reported for that step (what the parser and the reply's start take; grows when the report lies);
     ``reported_over_wire_max``: the most a reported step exceeds the wire latency that contains it (<= 0
     for an honest build); ``awake``: awake cycles per period, per kind of period; ``loop_over_awake_max``:
-    the most a reported HIL_TELEMETRY.loop_cycles exceeds its period's awake cycles."""
+    the most a reported HIL_TELEMETRY.loop_cycles exceeds the awake cycles of its period and the next (a
+    loop may run into the next period)."""
     m = run.measured or {"available": False, "why": "not measured"}
     target = run.replay.get("target") or run.session.get("target") or ""
     out: dict[str, Any] = {"available": bool(m.get("available")), "why": m.get("why"), "target": target,
@@ -135,7 +187,10 @@ def measured_figures(run: RunData) -> dict:
     for p in m["periods"]:
         kinds.setdefault(p["kind"], []).append(p["awake_cycles"])
     out["awake"] = {k: _stats(v) for k, v in sorted(kinds.items())}
-    awake = {p["time_us"]: p["awake_cycles"] for p in m["periods"]}
+    # a loop iteration starts in its frame's period and may run into the next one when the next frame comes
+    # early (a real-time rig catching up): held to the awake cycles of both
+    ps = m["periods"]
+    awake = {a["time_us"]: a["awake_cycles"] + b["awake_cycles"] for a, b in zip(ps, ps[1:])}
     loops = [(int(t["loop_cycles"]) - awake[int(t["time_us"])], int(t["time_us"])) for t in run.telemetry
              if int(t["time_us"]) in awake]
     out["loop_over_awake_max"] = float(max(loops)[0]) if loops else None
@@ -207,13 +262,25 @@ def tracking_figures(run: RunData) -> dict:
 
 def figures(run: RunData, tol: Tolerances, elf: Path | None = None) -> dict:
     """All figures of one recording."""
-    return {"numerics": numerics_figures(run, tol), "timing": timing_figures(run), "measured": measured_figures(run),
+    return {"numerics": numerics_figures(run, tol), "discrete": discrete_figures(run), "timing": timing_figures(run), "measured": measured_figures(run),
             "resources": resource_figures(run, elf), "tracking": tracking_figures(run),
             "run": {"scenario": run.session.get("scenario") or _nested(run.replay, "scenario"),
                     "controller": run.session.get("controller") or _nested(run.replay, "controller"),
                     "truncated": run.truncated, "damage": run.damage,
                     "actuators": len(run.actuators), "telemetry": len(run.telemetry),
-                    "reference_steps": len(run.reference)}}
+                    "reference_steps": len(run.reference), "realtime": is_realtime(run),
+                    "link_losses": {"episodes": len(run.losses or {}),
+                                    "loss_replies": sum((run.losses or {}).values()),
+                                    "resumed_at_s": [t / 1e6 for t in sorted(run.losses or {})]}}}
+
+
+def is_realtime(run: RunData) -> bool:
+    """Whether the recording ran on a real-time clock (a board, the virtual Mega, RFC 2217, --realtime), not in
+    lockstep (simavr or the host build on frame time, and every replay)."""
+    if run.replay.get("target"):
+        return False
+    target = run.session.get("target") or ""
+    return target not in ("sim", "host") or run.session.get("realtime") not in (None, "", "None", "False")
 
 
 def _nested(replay_meta: dict, key: str):

@@ -43,6 +43,7 @@ class RunData:
     truncated: bool
     damage: str | None
     measured: dict | None = None     # hil.check.measured.measure: wire latency and awake cycles (simavr runs)
+    losses: dict | None = None       # frame time_us stepped first after a firmware link loss -> its LINK_LOSS replies
     firmware: dict | None = None     # the hil.firmware metadata (board, cycle_hz, ...)
 
 
@@ -73,7 +74,8 @@ def _until(run: RunData, until_s: float) -> RunData:
                    [m for m in run.truth if m["t"] * 1e6 <= lim + 0.5],
                    [m for m in run.reference if m["time_us"] <= lim],
                    run.session, run.replay, run.golden, run.truncated, run.damage,
-                   _measured_until(run.measured, lim), run.firmware)
+                   measured=_measured_until(run.measured, lim), firmware=run.firmware,
+                   losses={t: n for t, n in (run.losses or {}).items() if t <= lim})
 
 
 def _measured_until(measured: dict | None, lim: float) -> dict | None:
@@ -106,12 +108,19 @@ def _load_run_cached(path_str: str, size: int, mtime_ns: int) -> RunData:
         raise CheckError(f"{path} was recorded with dialect {recorded_hash}, this rig speaks {want}",
                          "check it with the rig revision that recorded it, or re-record it (hil golden)")
     actuators, telemetry = [], []
-    last_was_step = False
+    last_was_step = in_loss = False
+    losses: dict[int, int] = {}          # frame time_us the firmware stepped first after a loss -> loss replies
+    loss_replies = 0
     for topic, _, _, msg in rec.iter_messages([ACTUATOR, TELEMETRY]):
         if topic == ACTUATOR:
             last_was_step = not msg["status"] & STATUS_LINK_LOSS
             if last_was_step:
                 actuators.append(msg)
+                if in_loss:
+                    losses[int(msg["time_us"])] = loss_replies
+                in_loss, loss_replies = False, 0
+            else:
+                in_loss, loss_replies = True, loss_replies + 1
         else:
             if last_was_step and msg.get("loop_cycles", 1) != 0:
                 telemetry.append(msg)
@@ -119,13 +128,13 @@ def _load_run_cached(path_str: str, size: int, mtime_ns: int) -> RunData:
     frames = [m for _, _, _, m in rec.iter_messages([SENSOR_FRAME])] if SENSOR_FRAME in rec.channels else []
     truth = [m for _, _, _, m in rec.iter_messages([TRUTH])] if TRUTH in rec.channels else []
     try:
-        reference = reference_outputs(read_tx_records(rec), read_board_sensors(rec))
+        reference = reference_outputs(read_tx_records(rec), read_board_sensors(rec), set(losses))
     except UserError as exc:
         raise CheckError(f"cannot recompute the reference for {path}: {exc.problem}", exc.fix)
     firmware = rec.metadata.get("hil.firmware", {})
     return RunData(actuators, telemetry, frames, truth, reference, meta_session, meta_replay,
                    rec.metadata.get("hil.golden", {}), rec.truncated, rec.damage,
-                   _measure(rec, meta_session, meta_replay, firmware), firmware)
+                   measured=_measure(rec, meta_session, meta_replay, firmware), firmware=firmware, losses=losses)
 
 
 def _measure(rec, session: dict, replay: dict, firmware: dict) -> dict:

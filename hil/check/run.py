@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import UserError
-from .checks import (CheckItem, CheckReport, measured_checks, numerics_checks, resource_checks, timing_checks,
+from .checks import (CheckItem, CheckReport, discrete_checks, link_loss_items, measured_checks, numerics_checks, resource_checks, timing_checks,
                      tracking_checks)
 from .figures import figures, timing_deltas
 from .loading import CheckError, load_run
@@ -110,7 +110,7 @@ def run_check(cfg: CheckConfig) -> CheckReport:
             if a and b and a != b:
                 raise CheckError(f"the baseline's {key} is {b}, the recording's {a}",
                                  f"pick the golden recording of {a} (recordings/golden/)")
-    items = (replies + numerics_checks(fig, base, tol) + timing_checks(fig, base, tol) + measured_checks(fig, base, tol)
+    items = (replies + link_loss_items(fig) + numerics_checks(fig, base, tol) + discrete_checks(fig, tol) + timing_checks(fig, base, tol) + measured_checks(fig, base, tol)
              + resource_checks(fig, base, tol) + tracking_checks(fig, base, tol))
     if fig["run"]["actuators"] == 0:
         raise CheckError(f"{target} holds no HIL_ACTUATOR replies to check", "record a session that ran")

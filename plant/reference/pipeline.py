@@ -101,6 +101,12 @@ class Pipeline:
         e = self.est
         return StepOutput((0.0, 0.0, 0.0, 0.0), STATUS_LINK_LOSS, e.pos, e.vel, self.lambda_hat, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
 
+    def enter_link_loss(self) -> None:
+        """The firmware declared a link loss here (its own clock decides one; a recording tells where): run the
+        periods without a frame until in loss, so the next frame re-baselines the estimator as the firmware did."""
+        while not self.fs.in_loss:
+            self.tick_without_frame()
+
     def step(self, frame: Mapping) -> StepOutput:
         """One control step on a HIL_SENSOR_FRAME dict -> StepOutput."""
         torque, status = self.step_torque(frame)
