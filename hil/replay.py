@@ -330,17 +330,19 @@ def reference_params(changes: dict[str, float]):
 
 
 def iter_reference(records: list[TxRecord], notes: list[str] | None = None, board: dict[int, dict] | None = None,
-                   losses: set[int] | None = None):
+                   losses: set[int] | None = None, coverage: dict | None = None):
     """Run the float64 reference on recorded rig->firmware bytes: yields (record, messages, step or None).
 
     ``board``: HIL_BOARD_SENSORS by time_us (pins mode): each frame is stepped on what the board's drivers
     read, and the ranges they report as new are stored for that step first, as the firmware does.
     ``losses``: time_us of the frames the firmware stepped first after declaring a link loss (its clock's
-    decision, which the bytes do not carry): the reference enters loss before them, as the firmware had."""
+    decision, which the bytes do not carry): the reference enters loss before them, as the firmware had.
+    ``coverage``: a dict the reference counts the PIPELINE.md branches it takes in (Pipeline.coverage)."""
     from plant.reference import Pipeline
 
     changes: dict[str, float] = {}
     pipe = Pipeline(reference_params(changes))
+    pipe.coverage = coverage
     dec = FrameDecoder()
     for r in records:
         msgs = dec.feed(r.data)
@@ -383,7 +385,8 @@ def _replay_reference(records: list[TxRecord], out: _Output, result: ReplayResul
 
 
 def reference_outputs(records: list[TxRecord], board: dict[int, dict] | None = None,
-                      losses: set[int] | None = None) -> list[dict]:
+                      losses: set[int] | None = None, coverage: dict | None = None) -> list[dict]:
     """The float64 reference's step outputs (JSON dicts) on the recorded rig->firmware bytes (and, in
     pins mode, the board's own readings: ``board``; the firmware's link losses: ``losses``; see iter_reference)."""
-    return [step for _, _, steps in iter_reference(records, board=board, losses=losses) for step in steps]
+    return [step for _, _, steps in iter_reference(records, board=board, losses=losses, coverage=coverage)
+            for step in steps]

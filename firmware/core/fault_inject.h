@@ -10,6 +10,7 @@
  *   -DMH_FAULT_RX_ISR_LOOPS=N the AVR board's UART RX interrupt spins N x 3 cycles more (board_avr.cpp)
  *   -DMH_FAULT_DUTY_DEADBAND=N a wheel duty of magnitude <= N counts is sent as 0 (a wider dead band)
  *   -DMH_FAULT_GUARD_NO_STATUS the boundary guard pushes but no longer sets HIL_STATUS_BOUNDARY
+ *   -DMH_FAULT_ENC_LOSE_ONE_IN=N the robot board's encoder driver loses one count in N (boards/robot/encoder.cpp)
  * hil check's tests build these (tests/hil/check/test_check_measured.py). */
 #pragma once
 #include <math.h>

@@ -262,7 +262,8 @@ def tracking_figures(run: RunData) -> dict:
 
 def figures(run: RunData, tol: Tolerances, elf: Path | None = None) -> dict:
     """All figures of one recording."""
-    return {"numerics": numerics_figures(run, tol), "discrete": discrete_figures(run), "timing": timing_figures(run), "measured": measured_figures(run),
+    return {"numerics": numerics_figures(run, tol), "discrete": discrete_figures(run),
+            "coverage": coverage_figures(run), "timing": timing_figures(run), "measured": measured_figures(run),
             "resources": resource_figures(run, elf), "tracking": tracking_figures(run),
             "run": {"scenario": run.session.get("scenario") or _nested(run.replay, "scenario"),
                     "controller": run.session.get("controller") or _nested(run.replay, "controller"),
@@ -272,6 +273,32 @@ def figures(run: RunData, tol: Tolerances, elf: Path | None = None) -> dict:
                     "link_losses": {"episodes": len(run.losses or {}),
                                     "loss_replies": sum((run.losses or {}).values()),
                                     "resumed_at_s": [t / 1e6 for t in sorted(run.losses or {})]}}}
+
+
+def coverage_figures(run: RunData) -> dict:
+    """Which PIPELINE.md branches the reference took on this input (whole file, plant.reference COVERAGE_BRANCHES):
+    per branch the steps that took it, and the branches never taken."""
+    from plant.reference.pipeline import COVERAGE_BRANCHES
+
+    from ..replay import reference_params
+
+    counts = dict(run.coverage or {})
+    return {"counts": {b: counts.get(b, 0) for b in COVERAGE_BRANCHES},
+            "never": [b for b in COVERAGE_BRANCHES if not counts.get(b)],
+            "max_wall_innovation_m": counts["wall.max_innovation_um"] / 1e6 if "wall.max_innovation_um" in counts
+            else None, "wall_gate_m": _session_param(run, "WALL_GATE", reference_params({}).extra["WALL_GATE"])}
+
+
+def _session_param(run: RunData, name: str, default: float) -> float:
+    """A parameter the recording's session set (its metadata's params, NAME=VALUE;...), else ``default``."""
+    for kv in (run.session.get("params") or "").split(";"):
+        key, _, value = kv.partition("=")
+        if key == name:
+            try:
+                return float(value)
+            except ValueError:
+                break
+    return float(default)
 
 
 def is_realtime(run: RunData) -> bool:

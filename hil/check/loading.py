@@ -44,6 +44,9 @@ class RunData:
     damage: str | None
     measured: dict | None = None     # hil.check.measured.measure: wire latency and awake cycles (simavr runs)
     losses: dict | None = None       # frame time_us stepped first after a firmware link loss -> its LINK_LOSS replies
+    coverage: dict | None = None     # PIPELINE.md branches the reference took on this input (whole file), counted
+    pin_events: list | None = None   # pins mode: the bridge's /pins/out events (cycle, kind, id, value), in order
+    board: dict | None = None        # pins mode: HIL_BOARD_SENSORS (what the drivers read) by frame time_us
     firmware: dict | None = None     # the hil.firmware metadata (board, cycle_hz, ...)
 
 
@@ -75,7 +78,8 @@ def _until(run: RunData, until_s: float) -> RunData:
                    [m for m in run.reference if m["time_us"] <= lim],
                    run.session, run.replay, run.golden, run.truncated, run.damage,
                    measured=_measured_until(run.measured, lim), firmware=run.firmware,
-                   losses={t: n for t, n in (run.losses or {}).items() if t <= lim})
+                   losses={t: n for t, n in (run.losses or {}).items() if t <= lim}, coverage=run.coverage,
+                   pin_events=run.pin_events, board={t: b for t, b in (run.board or {}).items() if t <= lim})
 
 
 def _measured_until(measured: dict | None, lim: float) -> dict | None:
@@ -128,13 +132,26 @@ def _load_run_cached(path_str: str, size: int, mtime_ns: int) -> RunData:
     frames = [m for _, _, _, m in rec.iter_messages([SENSOR_FRAME])] if SENSOR_FRAME in rec.channels else []
     truth = [m for _, _, _, m in rec.iter_messages([TRUTH])] if TRUTH in rec.channels else []
     try:
-        reference = reference_outputs(read_tx_records(rec), read_board_sensors(rec), set(losses))
+        coverage: dict = {}
+        board = read_board_sensors(rec)
+        reference = reference_outputs(read_tx_records(rec), board, set(losses), coverage)
     except UserError as exc:
         raise CheckError(f"cannot recompute the reference for {path}: {exc.problem}", exc.fix)
     firmware = rec.metadata.get("hil.firmware", {})
     return RunData(actuators, telemetry, frames, truth, reference, meta_session, meta_replay,
                    rec.metadata.get("hil.golden", {}), rec.truncated, rec.damage,
-                   measured=_measure(rec, meta_session, meta_replay, firmware), firmware=firmware, losses=losses)
+                   measured=_measure(rec, meta_session, meta_replay, firmware), firmware=firmware, losses=losses,
+                   coverage=coverage, pin_events=_pin_events(rec), board=board)
+
+
+def _pin_events(rec) -> list[tuple[int, int, int, int]]:
+    """The pin outputs the board drove (OCR values, direction pins, triggers: hil.record.pins /pins/out)."""
+    import struct
+
+    from ..record.pins import read_pin_events
+
+    body = read_pin_events(rec)
+    return list(struct.iter_unpack("<QBBH", body[: len(body) - len(body) % 12]))
 
 
 def _measure(rec, session: dict, replay: dict, firmware: dict) -> dict:

@@ -34,7 +34,18 @@ def session_config_of(run: RunData, elf: Path, until_s: float | None, record: Pa
                          duration_s=duration, seed=num("seed", int, 1), elf=elf, record=record,
                          params=params, float64_twin=False, profile=m.get("profile") or "paper",
                          robot_toml=None if m.get("robot_toml") in (None, "", "None") else Path(m["robot_toml"]),
-                         io=m.get("io") or "serial")
+                         io=m.get("io") or "serial", faults=_faults_of(m))
+
+
+def _faults_of(meta: dict) -> list[str]:
+    """The fault specs a recording's session ran with (its metadata's JSON list; [] if absent or unreadable)."""
+    import json
+
+    try:
+        faults = json.loads(meta.get("faults") or "[]")
+    except ValueError:
+        return []
+    return [str(f) for f in faults] if isinstance(faults, list) else []
 
 
 def closed_loop_tracking(src: RunData, elf: Path, until_s: float | None, notes: list[str]) -> dict:

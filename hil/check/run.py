@@ -8,8 +8,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import UserError
-from .checks import (CheckItem, CheckReport, discrete_checks, link_loss_items, measured_checks, numerics_checks, resource_checks, timing_checks,
-                     tracking_checks)
+from .checks import (CheckItem, CheckReport, coverage_items, discrete_checks, link_loss_items, measured_checks,
+                     numerics_checks, pin_output_items, pin_reading_items, resource_checks, timing_checks, tracking_checks)
 from .figures import figures, timing_deltas
 from .loading import CheckError, load_run
 from .rerun import closed_loop_tracking
@@ -77,6 +77,7 @@ def run_check(cfg: CheckConfig) -> CheckReport:
         fig = figures(run, tol, Path(cfg.firmware) if cfg.firmware else None)
         if cfg.firmware is not None:
             replies = [unanswered_frames(run, load_run(Path(cfg.file), cfg.until_s))]
+            replies += pin_output_items(run, load_run(Path(cfg.file), cfg.until_s))
             src = load_run(Path(cfg.file))
             # the replay is open loop (the plant does not answer it): tracking comes from a fresh
             # closed-loop session of the new build with the recording's own settings
@@ -110,8 +111,8 @@ def run_check(cfg: CheckConfig) -> CheckReport:
             if a and b and a != b:
                 raise CheckError(f"the baseline's {key} is {b}, the recording's {a}",
                                  f"pick the golden recording of {a} (recordings/golden/)")
-    items = (replies + link_loss_items(fig) + numerics_checks(fig, base, tol) + discrete_checks(fig, tol) + timing_checks(fig, base, tol) + measured_checks(fig, base, tol)
-             + resource_checks(fig, base, tol) + tracking_checks(fig, base, tol))
+    items = (replies + link_loss_items(fig) + pin_reading_items(run, tol) + numerics_checks(fig, base, tol) + discrete_checks(fig, tol) + timing_checks(fig, base, tol) + measured_checks(fig, base, tol)
+             + resource_checks(fig, base, tol) + tracking_checks(fig, base, tol) + coverage_items(fig, tol))
     if fig["run"]["actuators"] == 0:
         raise CheckError(f"{target} holds no HIL_ACTUATOR replies to check", "record a session that ran")
     return CheckReport(file=str(cfg.file), baseline=str(baseline) if baseline else None,

@@ -28,11 +28,14 @@ class GoldenRun:
     duration_s: float
     profile: str = "paper"
     io: str = "serial"
+    tag: str = ""                                   # a named variant: its faults and params below
+    faults: tuple[str, ...] = ()
+    params: tuple[tuple[str, float], ...] = ()
 
     @property
     def name(self) -> str:
         suffix = ("" if self.profile == "paper" else f"-{self.profile}") + ("" if self.io == "serial" else f"-{self.io}")
-        return f"{self.scenario}-{self.controller}{suffix}.mcap"
+        return f"{self.scenario}-{self.controller}{suffix}{f'-{self.tag}' if self.tag else ''}.mcap"
 
 
 GOLDEN_RUNS = (GoldenRun("rect", "h2", 20.0), GoldenRun("rect", "ah2", 20.0),
@@ -42,7 +45,13 @@ GOLDEN_RUNS = (GoldenRun("rect", "h2", 20.0), GoldenRun("rect", "ah2", 20.0),
                GoldenRun("field", "ah2", 20.0, profile="robot"),
                # the robot board in pins mode (its drivers, HIL_BOARD_SENSORS, /pins/in and /pins/out):
                # 7 s keeps the pin traffic under MAX_BYTES (10 s: 2.5 MB)
-               GoldenRun("field", "ah2", 7.0, profile="robot", io="pins"))
+               GoldenRun("field", "ah2", 7.0, profile="robot", io="pins"),
+               # branches no other golden exercises (hil check's coverage): a cut-cable stall (link loss, the
+               # estimator's re-baseline, a skipped adaptation), HIL_RANGES withheld (the guard's stale ranges),
+               # a tight m_p bound (the projection clips), a 2 mm wall gate (readings rejected), to the wall (13 s)
+               GoldenRun("field", "ah2", 13.0, profile="robot", tag="branches",
+                         faults=("stall=100ms@2s", "us-drop=1@3s..3.6s"),
+                         params=(("WALL_GATE", 0.002), ("LAM_MAX_1", 3.15), ("TAU_MAX", 0.9))))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -105,7 +114,7 @@ def make_golden(run: GoldenRun, out_dir: Path, elf: Path) -> dict:
     tmp = out_dir / f"{Path(run.name).stem}.session.mcap"   # the session's own file, rewritten compactly
     cfg = SessionConfig(target="sim", scenario=run.scenario, controller=run.controller,
                         duration_s=run.duration_s, record=tmp, elf=elf, overwrite=True, profile=run.profile,
-                        io=run.io)
+                        io=run.io, faults=list(run.faults), params=dict(run.params))
     try:
         result = Session(cfg).run()
         if not result.ok:                 # a golden file is a passing session, or nothing

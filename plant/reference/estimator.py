@@ -153,12 +153,17 @@ def ranger_lsb(bearing: float, c) -> int:
 
 
 def walls(state: EstimatorState, range_mm: Optional[Sequence[int]], range_time_us: int,
-          params: ControllerParams) -> EstimatorState:
+          params: ControllerParams, coverage: Optional[dict] = None) -> EstimatorState:
     """Wall correction (1.8) after update(): at most one valid reading of the last HIL_RANGES per step whose beam
     meets a known wall within WALL_INC of its normal; the coordinate normal to that wall moves by WALL_GAIN times
-    the innovation (the mount coordinate the range implies minus the estimate's) when within WALL_GATE."""
+    the innovation (the mount coordinate the range implies minus the estimate's) when within WALL_GATE.
+    ``coverage``: a dict counting the branch taken (wall.off, wall.no_reading, wall.gate_accept/reject) and
+    the largest |innovation| seen (wall.max_innovation_um), or None."""
     gain = float(params.extra["WALL_GAIN"])
     if not gain > 0.0 or range_mm is None:
+        if coverage is not None:
+            coverage["wall.off" if not gain > 0.0 else "wall.no_reading"] = coverage.get(
+                "wall.off" if not gain > 0.0 else "wall.no_reading", 0) + 1
         return state
     c = params.constants
     nxt, wtime = state.wall_next, state.wall_time
@@ -185,13 +190,21 @@ def walls(state: EstimatorState, range_mm: Optional[Sequence[int]], range_time_u
         dist = mm * (float(params.extra["RANGE_SCALE"]) * 0.001)
         implied = wall[q] - dist if q < 2 else wall[q] + dist
         innov = implied - ((y if q & 1 else x) + mount)
-        if abs(innov) <= params.extra["WALL_GATE"]:
+        accept = abs(innov) <= params.extra["WALL_GATE"]
+        if accept:
             if q & 1:
                 y += gain * innov
             else:
                 x += gain * innov
+        if coverage is not None:
+            key = "wall.gate_accept" if accept else "wall.gate_reject"
+            coverage[key] = coverage.get(key, 0) + 1
+            coverage["wall.max_innovation_um"] = max(coverage.get("wall.max_innovation_um", 0), int(abs(innov) * 1e6))
         i += 1
         break
+    else:
+        if coverage is not None:
+            coverage["wall.no_reading"] = coverage.get("wall.no_reading", 0) + 1
     # state._replace(pos=..., wall_next=i, wall_time=wtime), built directly (the fields before wall_next kept)
     return EstimatorState((x, y, th), *state[1:12], i, wtime)
 

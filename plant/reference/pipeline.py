@@ -47,8 +47,25 @@ class StepOutput:
                 "tau_bar": list(self.tau_bar), "s": list(self.s)}
 
 
+# The PIPELINE.md branches the reference counts when given a coverage dict (Pipeline.coverage): which a run
+# exercised, and so which a golden never did (hil check reports them). Signing is the firmware's alone.
+COVERAGE_BRANCHES = (
+    "estimator.regular", "estimator.rebased", "controller.h2", "controller.ah2",
+    "adaptation.applied", "adaptation.skipped", "projection.inside", "projection.clipped",
+    "guard.no_ranges", "guard.stale", "guard.idle", "guard.acting",
+    "allocation.within", "allocation.saturated",
+    "motor.no_battery", "motor.within", "motor.duty_saturated",
+    "wall.off", "wall.no_reading", "wall.gate_accept", "wall.gate_reject",
+    "failsafe.link_loss",
+)
+
+
 class Pipeline:
-    """Float64 reference of the firmware: holds estimator, Lambda_hat, last ranges and failsafe state."""
+    """Float64 reference of the firmware: holds estimator, Lambda_hat, last ranges and failsafe state.
+
+    ``coverage``: None (the default: nothing counted), or a dict counting COVERAGE_BRANCHES as steps take them."""
+
+    coverage: Optional[dict] = None
 
     def __init__(self, params: ControllerParams):
         """Start from the nominal Lambda and an estimator at the origin (call reset(pose) before a run)."""
@@ -106,6 +123,12 @@ class Pipeline:
         periods without a frame until in loss, so the next frame re-baselines the estimator as the firmware did."""
         while not self.fs.in_loss:
             self.tick_without_frame()
+        self._cover("failsafe.link_loss")
+
+    def _cover(self, *branches: str) -> None:
+        if self.coverage is not None:
+            for b in branches:
+                self.coverage[b] = self.coverage.get(b, 0) + 1
 
     def step(self, frame: Mapping) -> StepOutput:
         """One control step on a HIL_SENSOR_FRAME dict -> StepOutput."""
@@ -157,13 +180,33 @@ class Pipeline:
         else:
             self.duty = (0, 0, 0, 0)
         # a re-baselined step measured no velocity, a saturated duty did not give the torque: no adaptation
+        clipped = None                  # coverage only: None = no adaptation, else whether projection clipped
         if not est.rebased and not duty_sat and p.CTRL_MODE == 1:
             self.lambda_hat = controller.project(ctl.lambda_hat, self.fold, p)
+            if self.coverage is not None:
+                clipped = tuple(self.lambda_hat) != tuple(ctl.lambda_hat)
             self.fold = (self.fold + 1) % controller.fold_every(p)
+        if self.coverage is not None:
+            self._cover_step(est, g, alloc, mv, duty_sat, clipped)
         # after the reply (PIPELINE.md): the wall correction of this step's pose, seen from the next step on
         if self.range_mm is not None:
-            self.est = estimator.walls(est, self.range_mm, self.range_time_us, p)
+            self.est = estimator.walls(est, self.range_mm, self.range_time_us, p, self.coverage)
+        elif self.coverage is not None:
+            self._cover("wall.no_reading" if float(p.extra["WALL_GAIN"]) > 0.0 else "wall.off")
         return alloc.torque, status
+
+    def _cover_step(self, est, g, alloc, mv: int, duty_sat: bool, clipped) -> None:
+        """Count the branches one step took (COVERAGE_BRANCHES)."""
+        self._cover("estimator.rebased" if est.rebased else "estimator.regular",
+                    "controller.ah2" if self.params.CTRL_MODE == 1 else "controller.h2",
+                    "guard.no_ranges" if self.range_mm is None else "guard.stale" if g.stale
+                    else "guard.acting" if g.boundary else "guard.idle",
+                    "allocation.saturated" if alloc.saturated else "allocation.within",
+                    "motor.no_battery" if not mv else "motor.duty_saturated" if duty_sat else "motor.within")
+        if self.params.CTRL_MODE == 1:
+            self._cover("adaptation.skipped" if clipped is None else "adaptation.applied")
+            if clipped is not None:
+                self._cover("projection.clipped" if clipped else "projection.inside")
 
 
 def wheel_ticks(before: estimator.EstimatorState, frame: Mapping) -> tuple:

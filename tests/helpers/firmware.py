@@ -183,9 +183,13 @@ def booted_avr(boot_ns: int = 50_000_000):
         yield link, FrameEncoder(), FrameDecoder()
 
 
-def build_variants(variants: dict[str, list[str]], root: Path = ROOT) -> dict[str, Path]:
+VARIANT_ELF = {"avr": Path("avr") / "mecanum_hil.elf", "robot": Path("robot") / "mecanum_hil_robot.elf"}
+
+
+def build_variants(variants: dict[str, list[str]], root: Path = ROOT, target: str = "avr") -> dict[str, Path]:
     """Build firmware variants (name -> make arguments, e.g. ["EXTRA_DEFS=-DMH_FAULT_SLOW_STEP=600"]) in
-    parallel into build/variants/NAME, incrementally; the AVR ELF of each. A failed build fails the test."""
+    parallel into build/variants/NAME, incrementally; the ELF of each (target avr, or robot: the robot board's
+    build). A failed build fails the test."""
     import pytest
 
     procs = {}
@@ -193,12 +197,12 @@ def build_variants(variants: dict[str, list[str]], root: Path = ROOT) -> dict[st
         build = root / "build" / "variants" / name
         procs[name] = (build, subprocess.Popen(
             ["make", "--no-print-directory", "-C", str(root / "firmware"), f"BUILD={build}",
-             f"PYTHON={root / '.venv' / 'bin' / 'python'}", *args, "avr"],
+             f"PYTHON={root / '.venv' / 'bin' / 'python'}", *args, target],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
     elfs = {}
     for name, (build, proc) in procs.items():
         out, _ = proc.communicate(timeout=600)
         if proc.returncode != 0:
             pytest.fail(f"building firmware variant {name} failed:\n{out[-2000:]}")
-        elfs[name] = build / "avr" / "mecanum_hil.elf"
+        elfs[name] = build / VARIANT_ELF[target]
     return elfs

@@ -173,6 +173,9 @@ uint8_t encoder_read(int32_t out[4])
         for (uint8_t w = 0; w < 4; ++w) out[w] = robot_enc_count[w];
         for (uint8_t c = 0; c < 8; ++c) edges[c] = robot_enc_edges[c];
     }
+#ifdef MH_FAULT_ENC_LOSE_ONE_IN /* a driver that loses one count in N (core/fault_inject.h's list) */
+    for (uint8_t w = 0; w < 4; ++w) out[w] -= out[w] / (MH_FAULT_ENC_LOSE_ONE_IN);
+#endif
     uint8_t fault = 0;
     for (uint8_t w = 0; w < 4; ++w) {
         const uint8_t a = (uint8_t)(edges[w] - edges_seen[w]);

@@ -64,3 +64,38 @@ def test_a_guard_without_its_status_bit_fails_the_status_check(reports):
     assert item.value == rep.figures["discrete"]["status"]["BOUNDARY"]["reference_set"] > 0
     assert "firmware 0" in item.detail and "first at 11.3" in item.detail
     assert set(rep.reasons()) == {"status"}
+
+
+PINS_GOLDEN = ROOT / "recordings" / "golden" / "field-ah2-robot-pins.mcap"
+
+
+@pytest.fixture(scope="module")
+def robot_elfs() -> dict[str, Path]:
+    return build_variants({"robot_unchanged": [], "robot_duty_deadband": ["EXTRA_DEFS=-DMH_FAULT_DUTY_DEADBAND=1"],
+                           "robot_enc_lose_1e2": ["EXTRA_DEFS=-DMH_FAULT_ENC_LOSE_ONE_IN=100"]}, ROOT, target="robot")
+
+
+def test_pins_mode_compares_the_replayed_pin_outputs_with_the_recordings(robot_elfs):
+    """The robot board's build drives its motors on pins (OCR values, direction pins): the replay's pin events
+    must be the recording's, event for event; a dead band one count wider changes them."""
+    same = run_check(CheckConfig(file=PINS_GOLDEN, firmware=robot_elfs["robot_unchanged"], until_s=3.0))
+    item = next(i for i in same.items if i.name == "pins.outputs_vs_recording")
+    assert item.passed and item.value == 0 and "in order, over " in item.detail, format_report(same)
+    rep = run_check(CheckConfig(file=PINS_GOLDEN, firmware=robot_elfs["robot_duty_deadband"], until_s=3.0))
+    failed = {i.name: i for i in rep.failed}
+    assert "pins.outputs_vs_recording" in failed, format_report(rep)
+    assert failed["pins.outputs_vs_recording"].value > 0 and "this build" in failed["pins.outputs_vs_recording"].detail
+
+
+def test_pins_mode_judges_the_encoder_driver_at_the_pins(robot_elfs):
+    """A driver that loses one count in 100 is copied into the reference (which steps on the board's readings),
+    so numerics pass; the counts against the rig's counts at the frame and the next catch it (a band of one
+    period's edges: one count in 10,000 stays inside it, docs/check.md). The unchanged build passes."""
+    same = run_check(CheckConfig(file=PINS_GOLDEN, firmware=robot_elfs["robot_unchanged"]))
+    pins = {i.name: i for i in same.items if i.name.startswith("pins.")}
+    assert {"pins.encoder_counts", "pins.imu_heading", "pins.imu_gyro_z", "pins.battery_mv"} <= set(pins)
+    assert all(i.passed for i in pins.values()), format_report(same)
+    rep = run_check(CheckConfig(file=PINS_GOLDEN, firmware=robot_elfs["robot_enc_lose_1e2"]))
+    failed = {i.name: i for i in rep.failed}
+    assert "pins.encoder_counts" in failed, format_report(rep)
+    assert not [i for i in rep.failed if i.group == "numerics"]       # the reference took the driver's word

@@ -52,17 +52,26 @@ def test_a_virtual_mega_recording_checked_against_its_own_firmware_passes(realti
 
 
 def test_the_recording_alone_passes_its_numerics_because_the_reference_follows_the_losses(realtime_recording):
-    """Without the losses the reference would not re-baseline where the firmware did, and Lambda_hat drifts
-    apart past its tolerance (the false alarm the check raised before)."""
-    from hil.record import open_recording
-    from hil.replay import read_board_sensors, read_tx_records, reference_outputs
-
     run = load_run(realtime_recording)
     assert len(run.losses) >= 2
     rep = run_check(CheckConfig(file=realtime_recording))
     assert not [i for i in rep.failed if i.group == "numerics"], format_report(rep)
-    rec = open_recording(realtime_recording)
-    blind = {s["time_us"]: s for s in reference_outputs(read_tx_records(rec), read_board_sensors(rec))}
-    worst = max(max(abs(a - b) for a, b in zip(t["lambda_hat"], blind[t["time_us"]]["lambda_hat"]))
-                for t in run.telemetry if t["time_us"] in blind)
-    assert worst > 5e-4        # [numerics.lambda_hat] max_abs: what the check used to fail on
+    assert next(i for i in rep.items if i.name == "link.losses").value == len(run.losses)
+
+
+def test_a_loss_the_bytes_do_not_show_changes_the_reference():
+    """A firmware that declared a link loss while the frames' times ran on without a gap (its rig was late, as on a
+    loaded host) re-baselines at the next frame and skips that step's adaptation: the reference told of the loss
+    does the same, and differs from one that was not told (which is the false alarm the check used to raise)."""
+    from hil.record import open_recording
+    from hil.replay import read_tx_records, reference_outputs
+
+    rec = open_recording(ROOT / "recordings" / "golden" / "rect-ah2.mcap")
+    tx = read_tx_records(rec)
+    told = reference_outputs(tx, losses={1_990_000})
+    blind = reference_outputs(tx)
+    at = {s["time_us"]: i for i, s in enumerate(told)}[1_990_000]
+    assert told[:at] == blind[:at]
+    assert told[at]["lambda_hat"] == told[at - 1]["lambda_hat"] != blind[at]["lambda_hat"]   # adaptation skipped
+    worst = max(abs(a - b) for s, t in zip(told[at:], blind[at:]) for a, b in zip(s["lambda_hat"], t["lambda_hat"]))
+    assert worst > 5e-4           # past [numerics.lambda_hat] max_abs: the old false alarm

@@ -10,8 +10,10 @@ from hil.check import CheckConfig, run_check
 
 ROOT = Path(__file__).resolve().parents[3]
 GOLDEN_DIR = ROOT / "recordings" / "golden"
-NAMES = ("rect-h2", "rect-ah2", "field-h2", "field-ah2", "field-ah2-robot", "field-ah2-robot-pins")
-STEPS = {"field-ah2-robot-pins": 700}       # 7 s (the pin traffic); the others 20 s
+NAMES = ("rect-h2", "rect-ah2", "field-h2", "field-ah2", "field-ah2-robot", "field-ah2-robot-pins",
+         "field-ah2-robot-branches")
+STEPS = {"field-ah2-robot-pins": 700,       # 7 s (the pin traffic); the others 20 s
+         "field-ah2-robot-branches": 1300 - 10}   # 13 s less the 100 ms stall's frames
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -28,7 +30,7 @@ def test_golden_file_is_small_and_complete(name):
     assert rec.summary()["/mavlink/rx/HIL_ACTUATOR"].count >= STEPS.get(name, 2000)
 
 
-@pytest.mark.parametrize("name, until_s", [("rect-ah2", None), ("field-ah2", 8.0)])
+@pytest.mark.parametrize("name, until_s", [("rect-ah2", None), ("field-ah2", 8.0), ("field-ah2-robot-branches", None)])
 def test_fresh_build_passes_against_golden(name, until_s, avr_elf):
     golden = GOLDEN_DIR / f"{name}.mcap"
     rep = run_check(CheckConfig(file=golden, firmware=avr_elf, baseline=golden, until_s=until_s))
