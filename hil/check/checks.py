@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 
 from .tolerances import GROWTH_SIGNALS, SIGNALS, Tolerances
@@ -58,10 +59,20 @@ class CheckReport:
 
 
 def _le(items, name, group, value, limit, detail=""):
+    """value <= limit; None skips (no data); a NaN or infinity on either side fails, naming which side."""
     if value is None or limit is None:
         items.append(CheckItem(name, group, True, value, limit, detail or "no data", skipped=True))
         return
-    items.append(CheckItem(name, group, bool(value <= limit), float(value), float(limit), detail))
+    value, limit = float(value), float(limit)
+    if not math.isfinite(value):
+        items.append(CheckItem(name, group, False, value, limit, f"this run's figure is {value} (not a finite number: "
+                               f"a NaN or infinity in what the firmware sent or the recording holds); {detail}"))
+        return
+    if not math.isfinite(limit):
+        items.append(CheckItem(name, group, False, value, limit, f"the limit is {limit} (not a finite number: the "
+                               f"baseline's figure or the tolerance is NaN or infinite); {detail}"))
+        return
+    items.append(CheckItem(name, group, bool(value <= limit), value, limit, detail))
 
 
 def numerics_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[CheckItem]:
@@ -91,9 +102,143 @@ def numerics_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[Check
     return items
 
 
+def pin_output_items(replayed, source) -> list[CheckItem]:
+    """Pins mode under --firmware: the pin outputs the new build drove in the replay (OCR values, direction pins,
+    ranger triggers: the bridge's /pins/out events) against the recording's: per output, the same values in the
+    same order over the cycles both cover (the cycles themselves may move with the build's timing, which the
+    timing checks judge; one event more or less at the end of the range is the cut)."""
+    if not source.pin_events:
+        return []
+    if not replayed.pin_events:
+        return [CheckItem("pins.outputs_vs_recording", "pins", False, None, 0.0,
+                          "the recording has pin outputs and the replay none")]
+    end = min(source.pin_events[-1][0], replayed.pin_events[-1][0])
+
+    def channels(events):
+        out: dict[tuple[int, int], list[int]] = {}
+        for cycle, kind, pin, value in events:
+            if cycle <= end:
+                out.setdefault((kind, pin), []).append(value)
+        return out
+
+    a, b = channels(source.pin_events), channels(replayed.pin_events)
+    n, first, total = 0, None, 0
+    for key in sorted(set(a) | set(b)):
+        va, vb = a.get(key, []), b.get(key, [])
+        total += len(va)
+        diff = [k for k, (x, y) in enumerate(zip(va, vb)) if x != y]
+        n += len(diff) + max(0, abs(len(va) - len(vb)) - 1)
+        if diff and first is None:
+            first = (key, diff[0], va[diff[0]], vb[diff[0]])
+    where = (f"; first: output kind {first[0][0]} id {first[0][1]}, event {first[1]}: recording {first[2]}, "
+             f"this build {first[3]}") if first else ""
+    return [CheckItem("pins.outputs_vs_recording", "pins", n == 0, float(n), 0.0,
+                      f"pin output values differing from the recording's, output by output in order, over {total} "
+                      f"events to cycle {end}{where}")]
+
+
+def pin_reading_items(run, tol: Tolerances) -> list[CheckItem]:
+    """Pins mode: what the board's drivers read (HIL_BOARD_SENSORS) against what the rig drove at the pins (the
+    frame's values): each encoder count between the rig's counts at the frame's instant and at the next frame's
+    (the board samples in between: the edges in flight), the IMU's heading and rate as served, the battery
+    within one ADC LSB. The reference steps on the board's readings; this judges the drivers."""
+    board = run.board or {}
+    if not board:
+        return []
+    t = tol.data.get("pins", {})
+    frames = run.frames
+    idx = {int(f["time_us"]): i for i, f in enumerate(frames)}
+    enc_bad, enc_worst, enc_first, n = 0, 0, None, 0
+    imu = {"heading": [0, None], "gyro_z": [0, None]}
+    batt, batt_at = 0.0, None
+    for time_us, b in sorted(board.items()):
+        i = idx.get(int(time_us))
+        if i is None:
+            continue
+        f = frames[i]
+        n += 1
+        for key in imu:
+            if int(b[key]) != int(f[key]):
+                imu[key][0] += 1
+                imu[key][1] = imu[key][1] if imu[key][1] is not None else time_us / 1e6
+        d = abs(int(b["battery_mv"]) - int(f["battery_mv"]))
+        if d > batt:
+            batt, batt_at = float(d), time_us / 1e6
+        if i + 1 < len(frames):
+            for x, a, c in zip(b["enc"], f["enc"], frames[i + 1]["enc"]):
+                out = max(min(a, c) - int(x), int(x) - max(a, c), 0)
+                if out:
+                    enc_bad += 1
+                    enc_first = enc_first if enc_first is not None else time_us / 1e6
+                enc_worst = max(enc_worst, out)
+    items: list[CheckItem] = []
+    _le(items, "pins.encoder_counts", "pins", enc_bad, t.get("encoder_outside", 0),
+        f"wheel counts the driver read outside the rig's counts at the frame and the next ({n} readings; worst "
+        f"{enc_worst} counts" + (f", first at {enc_first:.2f} s)" if enc_first is not None else ")"))
+    for key, (bad, at) in imu.items():
+        _le(items, f"pins.imu_{key}", "pins", bad, t.get("imu_mismatches", 0),
+            f"readings whose {key} differs from the register the rig served" + (f" (first at {at:.2f} s)" if at else ""))
+    _le(items, "pins.battery_mv", "pins", batt, t.get("battery_mv", 19.53),
+        "largest |battery read - ADC input| mV (one LSB: 20,000 / 1,024 mV)" + (f" at {batt_at:.2f} s" if batt_at else ""))
+    return items
+
+
+def link_loss_items(fig: dict) -> list[CheckItem]:
+    """The firmware's link losses, named and counted: their LINK_LOSS replies are left out of every comparison
+    (no step ran), and the reference entered loss before the frame each ended on, as the firmware had."""
+    ll = fig["run"].get("link_losses") or {}
+    if not ll.get("episodes"):
+        return []
+    at = ", ".join(f"{t:.2f}" for t in ll["resumed_at_s"][:8]) + (" ..." if ll["episodes"] > 8 else "")
+    return [CheckItem("link.losses", "link", True, float(ll["episodes"]), None,
+                      f"{ll['episodes']} link-loss episodes declared by the firmware: {ll['loss_replies']} LINK_LOSS "
+                      f"replies left out of the comparison; the reference re-baselined with the firmware at the "
+                      f"frames of {at} s")]
+
+
+def coverage_items(fig: dict, tol: Tolerances) -> list[CheckItem]:
+    """The PIPELINE.md branches this input never exercised, named: a build may change them unseen. Informational
+    (it passes), as a recording cannot be blamed for a branch; the goldens are what should cover them all."""
+    cov = fig.get("coverage") or {}
+    never = cov.get("never") or []
+    inno, gate = cov.get("max_wall_innovation_m"), cov.get("wall_gate_m")
+    extra = f"; largest wall innovation {inno:.3f} m" + (f" (WALL_GATE {gate:g} m)" if gate else "") if inno else ""
+    return [CheckItem("coverage.unexercised_branches", "coverage", True, float(len(never)), None,
+                      ("never exercised by this input, so unchecked: " + ", ".join(never) if never
+                       else "every counted branch exercised") + extra)]
+
+
+def discrete_checks(fig: dict, tol: Tolerances) -> list[CheckItem]:
+    """Duties and the HIL_STATUS bits the reference computes, against the reference ([numerics.duty], [status])."""
+    items: list[CheckItem] = []
+    d, t = fig["discrete"]["duty"], tol.data["numerics"].get("duty", {})
+    if not d["n"]:
+        items.append(CheckItem("numerics.duty", "numerics", False, None, None,
+                               "no firmware duty matched a reference step"))
+    else:
+        why = "" if d["nonzero_in_reference"] else " (every duty 0 in the reference too: no battery reading)"
+        _le(items, "numerics.duty.max_abs_counts", "numerics", d["max_abs_counts"], t.get("max_abs_counts", 1),
+            f"largest |fw - ref| duty, PWM counts, over {d['n']} wheel duties{why}")
+        _le(items, "numerics.duty.off_by_one_fraction", "numerics", d["off_by_one_fraction"],
+            t.get("off_by_one_fraction", 0.005), f"share of wheel duties one count off the reference ({d['off_by_one']})")
+        _le(items, "numerics.duty.dead_band_mismatches", "numerics", d["dead_band_mismatches"],
+            t.get("dead_band_mismatches", 0), "duties the firmware zeroes where the reference drives, or drives "
+            "where it is 0" + (f" (first at {d['dead_band_first_at_s']:.2f} s)" if d["dead_band_first_at_s"] is not None
+                               else ""))
+    limit = tol.data.get("status", {}).get("mismatching_steps", 0)
+    for name, st in fig["discrete"]["status"].items():
+        where = f", first at {st['first_at_s']:.2f} s" if st["first_at_s"] is not None else ""
+        _le(items, f"status.{name}", "status", st["mismatches"], limit,
+            f"steps where HIL_STATUS_{name} differs from the reference's (set: firmware {st['firmware_set']}, "
+            f"reference {st['reference_set']}{where})")
+    return items
+
+
 def timing_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[CheckItem]:
     items: list[CheckItem] = []
     tm = fig["timing"]
+    if tm.get("board") == "host":
+        return host_timing_checks(tm, base, tol)
     io = tm.get("io", "serial")
     step_budget, loop_budget = tol.budget(tm["rate_hz"], io)
     which = " (pins mode: with the drivers' interrupt load)" if io == "pins" else ""
@@ -103,12 +248,41 @@ def timing_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[CheckIt
         f"largest HIL_TELEMETRY.loop_cycles against the budget at {tm['rate_hz']:g} Hz{which}")
     if base is not None:
         pct = float(tol.data["timing"]["vs_baseline_pct"])
+        realtime = [name for name, f in (("this run", fig), ("the baseline", base)) if f["run"].get("realtime")]
         for key in TIMING_GATED:
             b, v = base["timing"].get(key), tm.get(key)
+            if realtime and not key.endswith("_median"):
+                items.append(CheckItem(f"timing.{key}_vs_baseline", "timing", True, v, b, f"skipped: {realtime[0]} "
+                                       "ran in real time, where the UART's interrupts land in the step at instants the "
+                                       "host's clock sets: its p99 and max are not the build's; the median (AVR "
+                                       "cycles) is gated", skipped=True))
+                continue
             change = f" (this build {v - b:+.0f} cycles, {100 * (v - b) / b:+.2f} %)" if b and v is not None else ""
             _le(items, f"timing.{key}_vs_baseline", "timing", v,
                 None if b is None else b * (1 + pct / 100), f"baseline {b:g} + {pct:g} %{change}" if b is not None
                 else "the baseline has no such figure")
+    return items
+
+
+def host_timing_checks(tm: dict, base: dict | None, tol: Tolerances) -> list[CheckItem]:
+    """The host build's timing: its figures are nanoseconds of the host's clock, not AVR cycles, so they are
+    held to the control period ([timing.host]), and not to the baseline (other processes share the CPU)."""
+    items: list[CheckItem] = []
+    t = tol.data["timing"].get("host", {})
+    hz = tm.get("clock_hz") or 1e9
+    period = hz / tm["rate_hz"]
+    unit = "ns" if hz == 1e9 else f"ticks of {hz:g} Hz"
+    for key, series, frac in (("step", "HIL_ACTUATOR.step_cycles", "step_period_fraction"),
+                              ("loop", "HIL_TELEMETRY.loop_cycles", "loop_period_fraction")):
+        f = float(t.get(frac, 1.0))
+        _le(items, f"budget.host_{key}", "budget", tm[f"{key}_cycles_max"], period * f,
+            f"largest {series} on the host build ({unit} of the host's clock) against {f:g} of the "
+            f"{1e3 / tm['rate_hz']:g} ms period")
+    if base is not None:
+        items.append(CheckItem("timing.vs_baseline", "timing", True, None, None,
+                               "skipped: the host build's figures are the host clock's, which other processes "
+                               "share: not reproducible enough for a 2 % gate (check the AVR build for that)",
+                               skipped=True))
     return items
 
 
@@ -151,3 +325,70 @@ def tracking_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[Check
         _le(items, f"tracking.{key}_vs_baseline", "tracking", f[key], b[key] * (1 + pct) + float(slack),
             f"baseline {b[key]:.4g} + {100 * pct:g} % + {slack:g}")
     return items
+
+
+MEASURED_STATS = ("median", "p99", "max")
+
+
+def measured_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[CheckItem]:
+    """The rig's own timing (wire latency, awake cycles per kind of period) against the baseline, and the
+    firmware's self-report against it. A simavr run that cannot be measured fails; other targets skip."""
+    items: list[CheckItem] = []
+    m = fig.get("measured") or {}
+    t = tol.data["timing"].get("measured", {})
+    if not m.get("available"):
+        items.append(CheckItem("timing.measured", "timing", not m.get("sim"), None, None,
+                               f"no measured timing: {m.get('why') or 'not a simavr run'}", skipped=not m.get("sim")))
+        return items
+    per = fig["timing"].get("cycles_per_period") or (16e6 / fig["timing"]["rate_hz"])
+    worst_awake = max((k["max"] for k in m["awake"].values() if k["max"] is not None), default=None)
+    _le(items, "budget.awake_cycles_max", "budget", worst_awake, per,
+        "measured: the busiest period's awake cycles (bridge count) against the period's cycles")
+    _le(items, "selfreport.step_cycles_vs_wire_latency", "selfreport", m["reported_over_wire_max"],
+        float(t.get("reported_over_wire_cycles", 0)),
+        "reported HIL_ACTUATOR.step_cycles less the measured wire latency that contains the step, at worst"
+        + (f" (at {m['reported_over_wire_at_s']:.2f} s)" if m.get("reported_over_wire_at_s") is not None else ""))
+    _le(items, "selfreport.loop_cycles_vs_awake", "selfreport", m["loop_over_awake_max"],
+        float(t.get("reported_over_wire_cycles", 0)),
+        "reported HIL_TELEMETRY.loop_cycles less the measured awake cycles of its period and the next, at worst")
+    bm = (base or {}).get("measured") or {}
+    if base is None:
+        return items
+    if not bm.get("available") and base["run"].get("realtime"):
+        items.append(CheckItem("timing.measured_vs_baseline", "timing", True, None, None,
+                               "skipped: the baseline ran in real time (no emulator counted its cycles); this run's "
+                               "measured figures are held to the budget and to its own self-report above",
+                               skipped=True))
+        return items
+    if not bm.get("available"):
+        items.append(CheckItem("timing.measured_vs_baseline", "timing", False, None, None,
+                               f"the baseline has no measured timing: {bm.get('why') or 'not measured'}"))
+        return items
+    pct = float(tol.data["timing"]["vs_baseline_pct"])
+    for stat in MEASURED_STATS:
+        _measured_vs(items, f"timing.wire_latency_cycles_{stat}_vs_baseline", m["latency"][stat],
+                     bm["latency"][stat], pct, "measured wire latency (frame's last byte in -> reply's first out)")
+    for kind, b in bm["awake"].items():
+        f = m["awake"].get(kind)
+        if f is None:
+            items.append(CheckItem(f"timing.awake_cycles[{kind}]_vs_baseline", "timing", False, None, None,
+                                   f"this run has no period of kind {kind}, the baseline has {b['n']}"))
+            continue
+        for stat in MEASURED_STATS:
+            _measured_vs(items, f"timing.awake_cycles[{kind}].{stat}_vs_baseline", f[stat], b[stat], pct,
+                         f"measured awake cycles per period ({kind}: {f['n']} periods)")
+    slack = float(t.get("selfreport_cycles", 200))
+    for stat in ("median", "max"):
+        v, b = m["unaccounted"][stat], bm["unaccounted"][stat]
+        rep_v = fig["timing"].get(f"step_cycles_{stat}")
+        _le(items, f"selfreport.unaccounted_cycles_{stat}_vs_baseline", "selfreport", v,
+            None if b is None else b + slack,
+            f"wire latency less the reported step: {stat} {v:g} here against {b:g} in the baseline + {slack:g} "
+            f"(reported step {stat} {rep_v}, measured latency {stat} {m['latency'][stat]:g})"
+            if v is not None and b is not None else "no step matched")
+    return items
+
+
+def _measured_vs(items, name, v, b, pct, what):
+    change = f" (this build {v - b:+.0f} cycles, {100 * (v - b) / b:+.2f} %)" if b and v is not None else ""
+    _le(items, name, "timing", v, None if b is None else b * (1 + pct / 100), f"{what}: baseline {b} + {pct:g} %{change}")
