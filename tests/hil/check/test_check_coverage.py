@@ -27,10 +27,12 @@ def test_the_goldens_leave_the_wall_gate_unexercised_and_the_check_says_so():
     cov = rep.figures["coverage"]
     assert set(cov["counts"]) == set(COVERAGE_BRANCHES)
     assert cov["counts"]["wall.gate_accept"] > 0 and cov["counts"]["guard.acting"] > 0
-    assert "wall.gate_reject" in cov["never"] and cov["max_wall_innovation_m"] < cov["wall_gate_m"] / 4
+    # Table 6's body (issue 28) reads walls 1.4 % short (the board's assumed 20 C): the largest innovation is
+    # 0.067 m, still under the 0.2 m gate
+    assert "wall.gate_reject" in cov["never"] and 0.0 < cov["max_wall_innovation_m"] < cov["wall_gate_m"]
     item = _coverage_item(rep)
     assert item.passed and item.value == len(cov["never"]) and "wall.gate_reject" in item.detail
-    assert "largest wall innovation 0.025 m (WALL_GATE 0.2 m)" in item.detail
+    assert f"largest wall innovation {cov['max_wall_innovation_m']:.3f} m (WALL_GATE 0.2 m)" in item.detail
     # without the branches golden no golden rejects a wall reading, loses the link or clips Lambda_hat; with
     # it, what none exercises is named in docs/check.md
     never = set(COVERAGE_BRANCHES)

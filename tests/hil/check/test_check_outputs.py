@@ -13,7 +13,7 @@ from hil.check import CheckConfig, format_report, run_check
 from helpers.firmware import build_variants
 
 ROOT = Path(__file__).resolve().parents[3]
-# the robot profile's golden: it has a battery reading (duties), and its guard acts from 11.35 s
+# the robot profile's golden: it has a battery reading (duties), and its guard acts in it (from 11.5 s)
 GOLDEN = ROOT / "recordings" / "golden" / "field-ah2-robot.mcap"
 UNTIL_S = 14.0
 VARIANTS = {
@@ -62,7 +62,13 @@ def test_a_guard_without_its_status_bit_fails_the_status_check(reports):
     assert "status.BOUNDARY" in failed, format_report(rep)
     item = failed["status.BOUNDARY"]
     assert item.value == rep.figures["discrete"]["status"]["BOUNDARY"]["reference_set"] > 0
-    assert "firmware 0" in item.detail and "first at 11.3" in item.detail
+    # the first step the golden's own float64 reference flagged (read from the file, not from the check)
+    from hil.record import open_recording
+    from plant.wire import HilStatus
+
+    first = min(p["time_us"] for _, _, _, p in open_recording(GOLDEN).iter_messages(["/reference/step"])
+                if int(p["status"]) & int(HilStatus.BOUNDARY)) / 1e6
+    assert "firmware 0" in item.detail and f"first at {first:.2f}" in item.detail
     assert set(rep.reasons()) == {"status"}
 
 
