@@ -10,6 +10,7 @@ float64 reference decodes them and runs ``plant.reference.Pipeline``.
 from __future__ import annotations
 
 import hashlib
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,7 +20,7 @@ from .errors import HilError, LinkTimeout
 from .protocol import FrameDecoder
 from plant.wire import HilStatus
 from .params import DEFAULT_BAUD, F_CPU_HZ
-from .replay_pins import BOARD_RANGES_NEW, board_frame, read_board_sensors  # noqa: F401 (hil check reads them here)
+from .replay_pins import BOARD_RANGES_NEW, board_frame, check_board, read_board_sensors  # noqa: F401 (hil check reads them here)
 
 TARGETS = ("sim", "host", "reference")
 TX_TOPIC = "/link/tx"
@@ -72,6 +73,9 @@ class ReplayConfig:
         """Reject unknown targets and missing builds with a message that says what to do."""
         if self.target not in TARGETS:
             raise ReplayError(f"unknown replay target '{self.target}'", "choose sim, host or reference")
+        if self.until_s is not None and not (math.isfinite(self.until_s) and self.until_s > 0):
+            raise ReplayError(f"--until {self.until_s!r} is not a positive number of seconds",
+                              "give the frame time to stop at, e.g. --until 2.5")
         if self.target == "sim" and self.elf is not None and not Path(self.elf).exists():
             raise ReplayError(f"firmware ELF {self.elf} not found", "build it with 'make build' or give --firmware")
         if self.target == "host" and self.host_binary is not None and not Path(self.host_binary).exists():
@@ -97,6 +101,7 @@ class ReplayResult:
     firmware_sha256: str = ""
     wall_s: float = 0.0
     notes: list[str] = field(default_factory=list)
+    source_io: str = "serial"             # how the source session fed its sensors: serial (frames) or pins
 
 
 @dataclass(frozen=True)
@@ -233,6 +238,7 @@ def replay(cfg: ReplayConfig, recording=None) -> ReplayResult:
     wall0 = time.monotonic()
     result = ReplayResult(source=str(cfg.source), target=cfg.target, out=str(cfg.out) if cfg.out else None,
                           source_truncated=rec.truncated)
+    result.source_io = rec.metadata.get("hil.session", {}).get("io") or "serial"
     if rec.truncated:
         result.notes.append(f"source is truncated ({rec.damage}); replaying its {len(records)} complete tx records")
     if cfg.target == "sim":
@@ -267,6 +273,8 @@ def replay(cfg: ReplayConfig, recording=None) -> ReplayResult:
 def _count_rx(msgs, result: ReplayResult) -> None:
     for m in msgs:
         kind = m.get_type()
+        if kind == "HIL_FIRMWARE_INFO":
+            check_board(m, result)
         if kind == "HIL_ACTUATOR" and not m.status & STATUS_LINK_LOSS:
             result.actuators += 1
         elif kind == "HIL_TELEMETRY":

@@ -67,3 +67,23 @@ def board_frame(frame: dict, board: dict | None) -> dict:
         return frame
     return {**frame, "enc": [int(v) for v in board["enc"]], "gyro_z": int(board["gyro_z"]),
             "heading": int(board["heading"]), "battery_mv": int(board["battery_mv"])}
+
+
+class WrongBoard(ConfigError):
+    """The build replayed into is not a board of the recording's kind (exit 2)."""
+
+
+def check_board(msg, result) -> None:
+    """The build replayed into is a board of the source's kind (its HIL_FIRMWARE_INFO says which): the robot
+    board steps on its pins, the others on the frames, so feeding one's bytes to the other proves nothing."""
+    board = msg.board.decode("ascii", "replace") if isinstance(msg.board, (bytes, bytearray)) else str(msg.board)
+    board = board.rstrip("\x00")
+    if (board == "robot") == (result.source_io == "pins"):
+        return
+    if result.source_io == "pins":
+        raise WrongBoard(f"{result.source} is a --io pins recording (the robot board) but {result.firmware_file} "
+                         f"is board {board!r}", "replay it into the robot build: --target sim --firmware "
+                         "build/robot/mecanum_hil_robot.elf (the default for a pins recording)")
+    raise WrongBoard(f"{result.source} is a --io serial recording but {result.firmware_file} is the robot board "
+                     "(it reads its sensors on pins)", "replay it into the serial board's build "
+                     "(build/avr/mecanum_hil.elf, or the host build)")

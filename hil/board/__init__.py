@@ -1,6 +1,6 @@
 """The virtual Arduino Mega: launcher and registry (virtual.py), its RFC 2217 front, its flash image.
 
-May import: hil's base modules (errors, paths); nothing above them.
+May import: hil's base modules (errors, paths) and hil.record.output (the output rule); nothing above them.
 """
 
 from hil.board.image import write_image

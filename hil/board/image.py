@@ -43,10 +43,32 @@ def hex_bytes(path: Path) -> bytearray:
     return image
 
 
+def check_image(image_path: Path) -> None:
+    """An existing --flash file is a flash image (a regular file of FLASH_SIZE bytes): anything else (a
+    recording, a HEX, a folder) is refused with OutputError, never replaced by an image."""
+    import os
+    import stat
+
+    from ..record.output import OutputError
+
+    try:
+        st = os.stat(image_path)
+    except FileNotFoundError:
+        return
+    if not stat.S_ISREG(st.st_mode) or st.st_size != FLASH_SIZE:
+        what = "a folder" if stat.S_ISDIR(st.st_mode) else (
+            f"{st.st_size} bytes" if stat.S_ISREG(st.st_mode) else "not a regular file")
+        raise OutputError(f"--flash {image_path} is not a flash image ({what}; an image is {FLASH_SIZE} bytes)",
+                          "give a new file name or an image a virtual board made (it is never replaced by one)")
+
+
 def write_image(image_path: Path, hex_path: Path) -> None:
-    """Programs a HEX into the image as an ISP programmer would (the bootloader is added by the board)."""
+    """Programs a HEX into the image as an ISP programmer would (the bootloader is added by the board):
+    through the output rule (written beside, renamed; never over the HEX, never over a file that is not an image)."""
+    from ..record.output import write_output
+
     image_path = Path(image_path)
+    check_image(image_path)
+    data = hex_bytes(hex_path)
     image_path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = image_path.with_suffix(image_path.suffix + ".tmp")
-    tmp.write_bytes(hex_bytes(hex_path))
-    tmp.replace(image_path)
+    write_output(image_path, bytes(data), overwrite=True, inputs=[hex_path], what="flash image --flash")

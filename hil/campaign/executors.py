@@ -6,14 +6,32 @@ rows for its runs, so a lost worker never ends the campaign.
 """
 from __future__ import annotations
 
+import itertools
 import multiprocessing
 import os
+import signal
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Iterable, Iterator
 
 from ..errors import ConfigError
-from .runner import CampaignTask, _error_row, run_task, start_worker
+from .runner import CampaignTask, _error_row, run_task, run_tracked, start_worker
+
+MAX_TASK_RESTARTS = 3     # a task caught in this many pool restarts (never the one that died) becomes error rows
+
+
+class WorkerLost(RuntimeError):
+    """The campaign worker running a task died (killed, crashed): the task's runs are error rows."""
+
+
+def _death(code: int | None) -> str:
+    if code is not None and code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exited with status {code}"
 
 
 def available_cores() -> list[int]:
@@ -56,11 +74,14 @@ class LocalExecutor:
 
     def __init__(self, jobs: int, warm: bool = True):
         ctx = multiprocessing.get_context("spawn")     # no fork of a process that may hold numba threads
+        self.ctx, self.warm, self.jobs = ctx, warm, jobs
         self.counter, self.ready = ctx.Value("i", 0), ctx.Value("i", 0)
+        self.running = ctx.RawArray("q", [-1] * jobs)      # slot -> sequence number of the task it runs
+        self.pids = ctx.RawArray("q", [0] * jobs)          # slot -> pid of the worker
+        self._seq = itertools.count()
+        self.restarts = 0                                  # pools started again after a worker died
         self.t0 = time.monotonic()
-        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=start_worker,
-                                        initargs=(self.counter, self.ready, available_cores(), warm))
-        self.jobs = jobs
+        self.pool = self._new_pool()
         self.startup_s: float | None = None
         # each submit to a pool without an idle worker starts one: all start (and warm) now, in parallel
         self._hello = [self.pool.submit(_ready) for _ in range(jobs)]
@@ -78,22 +99,74 @@ class LocalExecutor:
             self.startup_s = time.monotonic() - self.t0
         return self.startup_s
 
+    def _new_pool(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(max_workers=self.jobs, mp_context=self.ctx, initializer=start_worker,
+                                   initargs=(self.counter, self.ready, available_cores(), self.warm,
+                                             self.running, self.pids))
+
     def map(self, tasks: Iterable[CampaignTask]) -> Iterator[tuple[CampaignTask, list]]:
-        pending = {}
-        queue = list(tasks)
+        """Tasks as they complete. A worker that dies takes only its own task (error rows naming how it
+        died); the pool is started again and the other tasks it held run again there."""
+        pending: dict = {}
+        queue = [(t, 0) for t in tasks]
         queue.reverse()
         while queue or pending:
             while queue and len(pending) < 2 * self.jobs:      # a short queue: an interrupt loses little
-                task = queue.pop()
-                pending[self.pool.submit(run_task, task)] = task
+                task, tries = queue.pop()
+                seq = next(self._seq)
+                pending[self.pool.submit(run_tracked, task, seq)] = (task, seq, tries)
+            procs = dict(getattr(self.pool, "_processes", None) or {})
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            caught = []
             for fut in done:
-                task = pending.pop(fut)
+                task, seq, tries = pending.pop(fut)
                 try:
                     rows = fut.result()
-                except Exception as exc:      # noqa: BLE001 - a dead worker: its runs become error rows
+                except BrokenProcessPool:
+                    caught.append((task, seq, tries))
+                    continue
+                except Exception as exc:      # noqa: BLE001 - a task that could not come back: error rows
                     rows = _task_failed(task, exc)
                 yield task, rows
+            if not caught:
+                continue
+            caught += list(pending.values())     # a broken pool fails every task it held
+            pending.clear()
+            lost = self._lost(procs)
+            for task, seq, tries in caught:
+                if seq in lost or tries + 1 >= MAX_TASK_RESTARTS:
+                    why = lost.get(seq, f"its worker pool broke {tries + 1} times")
+                    yield task, _task_failed(task, WorkerLost(f"campaign worker {why}"))
+                else:
+                    queue.append((task, tries + 1))     # never started, or stopped with the pool: run again
+            self._restart()
+
+    def _lost(self, procs: dict) -> dict:
+        """{sequence number: how its worker died} for the tasks held by workers that died on their own (the
+        pool stops the others with SIGTERM); every slot marked idle afterwards."""
+        lost, abrupt = {}, False
+        slot_of = {pid: i for i, pid in enumerate(self.pids) if pid}
+        for pid, proc in procs.items():
+            proc.join(timeout=5.0)
+            code = proc.exitcode
+            if code in (None, 0, -signal.SIGTERM):
+                continue
+            abrupt = True
+            seq = self.running[slot_of[pid]] if pid in slot_of else -1
+            if seq >= 0:
+                lost[seq] = f"pid {pid} {_death(code)} while running it"
+        if not abrupt:      # the one that died cannot be told apart: the tasks that were running are lost
+            for i, seq in enumerate(self.running):
+                if seq >= 0:
+                    lost[seq] = f"pid {self.pids[i]} stopped (a worker died) while running it"
+        for i in range(len(self.running)):
+            self.running[i] = -1
+        return lost
+
+    def _restart(self) -> None:
+        self.pool.shutdown(wait=True, cancel_futures=True)
+        self.restarts += 1
+        self.pool = self._new_pool()
 
     def close(self) -> None:
         self.pool.shutdown(wait=True, cancel_futures=True)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -16,10 +17,31 @@ def sha256_file(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
+def build_target(path: Path) -> str:
+    """Which target a build runs on, from its ELF header (not its name): sim for an AVR ELF, host for an ELF of
+    this machine; ConfigError (exit 2) for a missing file, a file that is not an ELF, or another machine's."""
+    from ..session.checks import AVR_MACHINE, _elf_machine, regular_file
+
+    if not Path(path).exists():
+        raise ConfigError(f"campaign firmware build {path} does not exist", "run 'make build' or fix the path")
+    p = regular_file(path, "--firmware", "campaign firmware build")
+    machine = _elf_machine(p)
+    if machine is None:
+        raise ConfigError(f"campaign firmware {p} is not an ELF build",
+                          "give the AVR build (build/avr/mecanum_hil.elf) or the host build (build/host/mecanum_hil_host)")
+    if machine == AVR_MACHINE:
+        return "sim"
+    here = _elf_machine(Path(sys.executable).resolve())
+    if machine != here:
+        raise ConfigError(f"campaign firmware {p} is an ELF for another machine (e_machine {machine})",
+                          "give the AVR build or a host build made on this machine")
+    return "host"
+
+
 def firmware_for(target: str, builds: list) -> list[tuple[str, str]]:
-    """(path, sha256) of each build a target runs: for sim the listed .elf files, for host the others;
-    none listed: the default build. ConfigError (exit 2) when a file is missing."""
-    wanted = [b for b in builds if str(b).endswith(".elf") == (target == "sim")]
+    """(path, sha256) of each build a target runs: for sim the AVR ELFs listed, for host the host ELFs; none
+    listed for it: the default build. ConfigError (exit 2) when a file is missing or not an ELF."""
+    wanted = [b for b in builds if build_target(Path(b)) == target]
     paths = [Path(b) for b in wanted] or [DEFAULT_ELF if target == "sim" else DEFAULT_HOST]
     out = []
     for p in paths:
@@ -27,6 +49,16 @@ def firmware_for(target: str, builds: list) -> list[tuple[str, str]]:
             raise ConfigError(f"firmware build {p} for target {target} does not exist", "run 'make build' or fix the path")
         out.append((str(p), sha256_file(p)))
     return out
+
+
+def check_builds_used(targets: list, builds: list) -> None:
+    """Every listed build runs on a target of the grid: a build no target takes would be dropped silently
+    and the default build run in its place."""
+    for b in builds:
+        kind = build_target(Path(b))
+        if kind not in targets:
+            raise ConfigError(f"campaign firmware {b} is a {kind} build but the grid's targets are {', '.join(targets)}",
+                              f"add --target {kind}, or drop --firmware {b}")
 
 
 def materialize(name: str, data: bytes, sha256: str) -> Path:

@@ -153,54 +153,104 @@ def evaluate_gates(rep: Report, gates: list) -> list[GateResult]:
     return out
 
 
-def write_plots(rep: Report, folder: Path) -> list[Path]:
-    """Per metric: the distribution per cell (box and points), and AH2/H2 against uncertainty with its band."""
+def plot_paths(rep: Report, folder: Path) -> list[tuple[Path, str, str]]:
+    """(path, kind, metric) of every figure write_plots makes: kind 'cells' or 'ratio'."""
+    out = []
+    for m in rep.metrics:
+        if not rep.cells[m]:
+            continue
+        out.append((folder / f"{m}_cells.png", "cells", m))
+        pair_axes = [a for a in (rep.shown if "controller" in rep.shown else rep.shown + ["controller"]) if a != "controller"]
+        if rep.pairs.get(m) and "uncertainty" in pair_axes:
+            out.append((folder / f"{m}_ratio_vs_uncertainty.png", "ratio", m))
+    return out
+
+
+def check_plots_folder(folder: Path, inputs=()) -> None:
+    """--plots names a folder (made when missing), never a file: OutputError (exit 2) before any work."""
+    from ..record.output import OutputError, same_file
+
+    folder = Path(folder)
+    for src in inputs:
+        if same_file(src, folder):
+            raise OutputError(f"--plots {folder} is the input {src}", "give a folder for the figures")
+    if folder.exists() and not folder.is_dir():
+        raise OutputError(f"--plots {folder} is a file, not a folder", "give a folder for the figures (made when missing)")
+
+
+def check_plot_files(rep: Report, folder: Path, overwrite: bool = False, inputs=()) -> None:
+    """Every figure's file through the output rule before the first is drawn (an existing one needs overwrite)."""
+    from ..record.output import check_output
+
+    check_plots_folder(folder, inputs)
+    for path, _, _ in plot_paths(rep, Path(folder)):
+        check_output(path, overwrite, inputs, what="figure")
+
+
+def _png(fig) -> bytes:
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return buf.getvalue()
+
+
+def write_plots(rep: Report, folder: Path, overwrite: bool = False, inputs=()) -> list[Path]:
+    """Per metric: the distribution per cell (box and points), and AH2/H2 against uncertainty with its band;
+    each figure written through the output rule (beside its name, renamed when complete)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ..record.output import write_output
+
+    folder = Path(folder)
+    check_plot_files(rep, folder, overwrite, inputs)
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
-    for m in rep.metrics:
-        cells = rep.cells[m]
-        if not cells:
-            continue
-        fig, ax = plt.subplots(figsize=(max(6, 0.5 * len(cells) + 2), 4.5))
-        ax.boxplot([c.values for c in cells], showfliers=False)
-        for i, c in enumerate(cells, start=1):
-            ax.plot([i] * len(c.values), c.values, ".", alpha=0.4, color="k", markersize=3)
-        ax.set_xticks(range(1, len(cells) + 1))
-        ax.set_xticklabels([" ".join(_key_text(k) for k in c.key) for c in cells], rotation=60, ha="right", fontsize=7)
-        ax.set_ylabel(m)
-        ax.set_title(f"{m}: distribution per cell")
-        fig.tight_layout()
-        p = folder / f"{m}_cells.png"
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        paths.append(p)
-        pairs = rep.pairs.get(m) or []
-        pair_axes = [a for a in (rep.shown if "controller" in rep.shown else rep.shown + ["controller"]) if a != "controller"]
-        if pairs and "uncertainty" in pair_axes:
-            ui = pair_axes.index("uncertainty")
-            lines: dict = {}
-            for pr in pairs:
-                label = " ".join(_key_text(k) for j, k in enumerate(pr.key) if j != ui) or m
-                lines.setdefault(label, []).append((pr.key[ui], pr.ratio, pr.lo, pr.hi))
-            fig, ax = plt.subplots(figsize=(6.5, 4.5))
-            for label, pts in lines.items():
-                pts.sort()
-                u = [100 * x[0] for x in pts]
-                ax.plot(u, [x[1] for x in pts], "o-", label=label)
-                ax.fill_between(u, [x[2] for x in pts], [x[3] for x in pts], alpha=0.2)
-            ax.axhline(1.0, color="k", lw=0.8, ls="--")
-            ax.set_xlabel("uncertainty (%)")
-            ax.set_ylabel(f"AH2 / H2 {m}")
-            ax.set_title("AH2 / H2 (paired by seed, 95 % interval)")
-            ax.legend(fontsize=7)
-            fig.tight_layout()
-            p = folder / f"{m}_ratio_vs_uncertainty.png"
-            fig.savefig(p, dpi=110)
+    for p, kind, m in plot_paths(rep, folder):
+        fig = _cells_figure(plt, rep, m) if kind == "cells" else _ratio_figure(plt, rep, m)
+        try:
+            write_output(p, _png(fig), overwrite, inputs, what="figure")
+        finally:
             plt.close(fig)
-            paths.append(p)
+        paths.append(p)
     return paths
+
+
+def _cells_figure(plt, rep: Report, m: str):
+    cells = rep.cells[m]
+    fig, ax = plt.subplots(figsize=(max(6, 0.5 * len(cells) + 2), 4.5))
+    ax.boxplot([c.values for c in cells], showfliers=False)
+    for i, c in enumerate(cells, start=1):
+        ax.plot([i] * len(c.values), c.values, ".", alpha=0.4, color="k", markersize=3)
+    ax.set_xticks(range(1, len(cells) + 1))
+    ax.set_xticklabels([" ".join(_key_text(k) for k in c.key) for c in cells], rotation=60, ha="right", fontsize=7)
+    ax.set_ylabel(m)
+    ax.set_title(f"{m}: distribution per cell")
+    fig.tight_layout()
+    return fig
+
+
+def _ratio_figure(plt, rep: Report, m: str):
+    pairs = rep.pairs.get(m) or []
+    pair_axes = [a for a in (rep.shown if "controller" in rep.shown else rep.shown + ["controller"]) if a != "controller"]
+    ui = pair_axes.index("uncertainty")
+    lines: dict = {}
+    for pr in pairs:
+        label = " ".join(_key_text(k) for j, k in enumerate(pr.key) if j != ui) or m
+        lines.setdefault(label, []).append((pr.key[ui], pr.ratio, pr.lo, pr.hi))
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for label, pts in lines.items():
+        pts.sort()
+        u = [100 * x[0] for x in pts]
+        ax.plot(u, [x[1] for x in pts], "o-", label=label)
+        ax.fill_between(u, [x[2] for x in pts], [x[3] for x in pts], alpha=0.2)
+    ax.axhline(1.0, color="k", lw=0.8, ls="--")
+    ax.set_xlabel("uncertainty (%)")
+    ax.set_ylabel(f"AH2 / H2 {m}")
+    ax.set_title("AH2 / H2 (paired by seed, 95 % interval)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig

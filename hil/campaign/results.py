@@ -70,21 +70,38 @@ def _table(pa, rows: list, cols: list):
 
 
 def read_results(path: Path) -> tuple[list, str]:
-    """(rows, spec TOML text) of a results file; ConfigError (exit 2) when it cannot be read."""
+    """(rows, spec TOML text) of a results file; ConfigError (exit 2) when it cannot be read or is not a
+    campaign's table (a folder, a FIFO, someone else's Parquet)."""
+    from ..record.output import require_regular
+
     path = Path(path)
+    require_regular(path, "results file")
     if not path.is_file():
         raise ConfigError(f"results file {path} does not exist", "give the --out file of 'hil campaign run'")
     try:
         if _is_csv(path):
             with open(path, newline="") as fh:
-                return [_typed(r) for r in csv.DictReader(fh)], ""
-        import pyarrow.parquet as pq
+                reader = csv.DictReader(fh)
+                rows, spec_text = [_typed(r) for r in reader], ""
+                columns = reader.fieldnames or []
+        else:
+            import pyarrow.parquet as pq
 
-        table = pq.read_table(path)
+            table = pq.read_table(path)
+            rows, columns = table.to_pylist(), table.column_names
+            spec_text = (table.schema.metadata or {}).get(SPEC_KEY, b"").decode()
     except Exception as exc:          # noqa: BLE001 - whatever the reader says, one line and exit 2
         raise ConfigError(f"cannot read results file {path}: {exc}", "give a Parquet or CSV file written by 'hil campaign run'") from None
-    meta = table.schema.metadata or {}
-    return table.to_pylist(), meta.get(SPEC_KEY, b"").decode()
+    _check_columns(path, columns)
+    return rows, spec_text
+
+
+def _check_columns(path: Path, columns) -> None:
+    """A table without a campaign's key columns is someone else's file: one line, not a KeyError later."""
+    missing = [c for c in ("run_id", "index", "status") if c not in columns]
+    if missing:
+        raise ConfigError(f"{path} is not a campaign results table (no column {missing[0]!r})",
+                          "give the --out file of 'hil campaign run'")
 
 
 def _typed(row: dict) -> dict:
@@ -104,10 +121,14 @@ def _typed(row: dict) -> dict:
     return out
 
 
-def check_target(path: Path, resume: bool, overwrite: bool) -> Optional[list]:
+def check_target(path: Path, resume: bool, overwrite: bool, inputs: Iterable = ()) -> Optional[list]:
     """Existing rows to keep (resume), [] for a fresh file; ConfigError when the file exists and neither
-    --resume nor --overwrite was given (a results file is never replaced by accident)."""
+    --resume nor --overwrite was given (a results file is never replaced by accident). The output rule first:
+    never one of the campaign's inputs (by inode, whatever --overwrite says), never a folder or a FIFO."""
+    from ..record.output import check_output
+
     path = Path(path)
+    check_output(path, overwrite=True, inputs=inputs, what="results file --out")
     if not path.parent.is_dir():
         raise ConfigError(f"folder {path.parent} does not exist", "create it or choose another --out")
     if not path.exists():

@@ -229,14 +229,50 @@ def run_task(task: CampaignTask) -> list:
     return [rows[r.index] for r in task.runs]
 
 
-def start_worker(counter, ready, cores: list, warm: bool = True) -> None:
+_WORKER: dict = {}      # in a worker process only: its slot and the driver's table of running tasks
+
+
+def die_with_parent() -> None:
+    """Linux: this process is killed when the process that started it dies (a campaign's driver killed with
+    SIGKILL leaves no worker running on); elsewhere nothing."""
+    import ctypes
+
+    parent = os.getppid()
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)          # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:                          # the driver died before the line above
+        os._exit(1)
+
+
+def run_tracked(task: CampaignTask, seq: int) -> list:
+    """run_task on a local worker, its sequence number written in the driver's table while it runs: a worker
+    that dies (SIGKILL, a crash) is matched to the task it held, which becomes error rows."""
+    running, slot = _WORKER.get("running"), _WORKER.get("slot")
+    if running is not None:
+        running[slot] = seq
+    try:
+        return run_task(task)
+    finally:
+        if running is not None:
+            running[slot] = -1
+
+
+def start_worker(counter, ready, cores: list, warm: bool = True, running=None, pids=None) -> None:
     """Worker-process initializer: pin to its own core (round robin over the cores this process may use), keep
     numba to one thread (N workers use N cores without contending), then, with warm, import the loops and load
-    the batched kernel from numba's on-disk cache, so the first task does not pay for it; count it ready."""
+    the batched kernel from numba's on-disk cache, so the first task does not pay for it; count it ready.
+    running, pids: the driver's tables (one entry per slot) of the task each worker runs and its pid."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)     # Ctrl-C is the driver's: it keeps the rows, stops us
+    die_with_parent()
     with counter.get_lock():
         slot = counter.value
         counter.value += 1
+    if running is not None:
+        _WORKER.update(slot=slot % len(running), running=running)
+        pids[slot % len(running)] = os.getpid()
     if cores and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {cores[slot % len(cores)]})
     os.environ["NUMBA_NUM_THREADS"] = "1"

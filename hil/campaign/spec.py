@@ -27,6 +27,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -39,6 +40,7 @@ from plant.profiles import PROFILES, ROBOT_TOML     # paper (the paper's ideal r
 TARGETS = ("reference", "sim", "host")
 AXES = ("target", "scenario", "controller", "profile", "uncertainty", "variation", "duration_s", "firmware")
 GATE_STATS = ("mean", "lower", "upper", "max", "min")
+MAX_RUNS = 200_000       # runs of one campaign: a grid beyond it is a typo (and would not fit in memory as rows)
 
 
 def parse_seeds(value: Any) -> list[int]:
@@ -58,6 +60,9 @@ def parse_seeds(value: Any) -> list[int]:
                 a, b = int(lo), int(hi)
                 if b < a:
                     raise ValueError
+                if b - a + 1 > MAX_RUNS:
+                    raise ConfigError(f"seeds: {text!r} is {b - a + 1:,} seeds, more than a campaign may run "
+                                      f"({MAX_RUNS:,} runs)", "give a smaller range, e.g. \"0..99\"")
                 out.update(range(a, b + 1))
             else:
                 out.add(int(text))
@@ -159,20 +164,41 @@ class CampaignSpec:
         for u in self.uncertainty:
             if not isinstance(u, (int, float)) or not 0.0 <= u <= 0.9:
                 raise ConfigError(f"campaign axis uncertainty: {u!r} is out of range", "give fractions in [0, 0.9]")
-        for d in self.duration_s:
-            if d is not None and not (isinstance(d, (int, float)) and d > 0):
-                raise ConfigError(f"campaign axis duration_s: {d!r} must be positive seconds", "e.g. 20.0")
+        rate = self.rate_hz
         table = ParamTable.load()
+        lo, hi = table["CTRL_RATE"].min, table["CTRL_RATE"].max
+        if not (isinstance(rate, (int, float)) and math.isfinite(rate) and lo <= rate <= hi):
+            raise ConfigError(f"campaign rate_hz {rate!r} is out of range", f"give {lo:g} to {hi:g} Hz, e.g. --rate 100")
+        n = self.size()
+        if n > MAX_RUNS:
+            raise ConfigError(f"the campaign grid has {n:,} runs, more than a campaign may run ({MAX_RUNS:,})",
+                              "split it into several campaigns, or give fewer seeds or axis values")
+        for d in self.duration_s:
+            if d is not None and not (isinstance(d, (int, float)) and math.isfinite(d) and d > 0):
+                raise ConfigError(f"campaign axis duration_s: {d!r} must be positive seconds", "e.g. 20.0")
         for name, values in self.params.items():
             if not values:
                 raise ConfigError(f"campaign param {name} has no values", f"write e.g. {name} = [0.5]")
             for v in values:
                 table.check(name, float(v))
+        if self.firmware:
+            from .firmware import check_builds_used
+
+            check_builds_used(list(self.target), list(self.firmware))
         for g in self.gates:
             if g.stat not in GATE_STATS:
                 raise ConfigError(f"gate on {g.metric}: stat {g.stat!r} unknown", f"use {', '.join(GATE_STATS)}")
             if g.ratio is not None and len(g.ratio.split("/")) != 2:
                 raise ConfigError(f"gate ratio {g.ratio!r} is not A/B", "write e.g. ratio = \"ah2/h2\"")
+
+    def size(self) -> int:
+        """How many runs the grid expands to (before any file is read): builds count as at least one."""
+        n = len(self.seeds) * max(1, len(self.firmware))
+        for axis in ("target", "scenario", "controller", "profile", "uncertainty", "variation", "duration_s"):
+            n *= len(getattr(self, axis))
+        for values in self.params.values():
+            n *= len(values)
+        return n
 
     def expand(self) -> list[RunSpec]:
         """All runs, in a fixed order (axes as listed in AXES, then params by name, then seeds)."""
@@ -201,6 +227,9 @@ def _as_list(value: Any) -> list:
 
 def load_spec(path: Path) -> CampaignSpec:
     """Read a spec TOML; ConfigError (exit 2) with the file and the problem on anything wrong."""
+    from ..record.output import require_regular
+
+    require_regular(path, "campaign spec")
     try:
         text = Path(path).read_text()
         data = tomllib.loads(text)

@@ -157,7 +157,10 @@ def run_board(args) -> int:
     from ..board.rfc2217_front import Rfc2217Front
     from ..board.virtual import DEFAULT_FLASH
 
+    from ..board.image import check_image
+
     flash = Path(args.flash or DEFAULT_FLASH)
+    check_image(flash)
     if args.load is not None:
         if not args.load.exists():
             raise ConfigError(f"HEX file {args.load} not found", "build it with 'make firmware'")

@@ -57,6 +57,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     rp.add_argument("--markdown", type=Path, default=None, metavar="FILE", help="write the tables as Markdown")
     rp.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write the figures (PNG)")
     rp.add_argument("--quote", default=None, metavar="COMMAND", help="the command to quote at the top of the Markdown")
+    rp.add_argument("--overwrite", action="store_true", help="replace an existing --markdown file or figures")
     rp.add_argument("--mm", action="store_true", help="tables: metrics in metres (*_m) in millimetres")
     rp.add_argument("--json", action="store_true", help="print the statistics as JSON (SI units)")
 
@@ -95,14 +96,24 @@ def parse_gate(text: str):
     return Gate(metric=m["metric"], below=float(m["bound"]), stat=m["stat"], ratio=m["ratio"])
 
 
+def spec_path(name):
+    """The spec file a SPEC argument names: the file, or a shipped spec by name (None for no spec)."""
+    from ..campaign.spec import default_spec_path
+
+    if not name:
+        return None
+    path = Path(name)
+    if not path.exists() and default_spec_path(name).exists():
+        return default_spec_path(name)
+    return path
+
+
 def spec_from_args(args):
     """The spec file (or shipped name) with the command line's axes over it; validated."""
-    from ..campaign.spec import CampaignSpec, default_spec_path, load_spec, parse_seeds, to_toml
+    from ..campaign.spec import CampaignSpec, load_spec, parse_seeds, to_toml
 
-    if args.spec:
-        path = Path(args.spec)
-        if not path.exists() and default_spec_path(args.spec).exists():
-            path = default_spec_path(args.spec)
+    path = spec_path(args.spec)
+    if path is not None:
         spec = load_spec(path)
     else:
         spec = CampaignSpec()
@@ -138,19 +149,46 @@ def spec_from_args(args):
     return spec
 
 
+DASK_ADDRESS_RE = re.compile(r"^((tcp|tls|inproc|ucx|ws|wss)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):[0-9]{1,5}$")
+
+
+def check_run_options(args) -> None:
+    """The options no spec validation sees, each refused with one line (exit 2) before anything runs."""
+    if args.jobs is not None and args.jobs < 1:
+        raise ConfigError(f"--jobs {args.jobs} must be at least 1", "e.g. --jobs 2")
+    if args.batch is not None and args.batch < 1:
+        raise ConfigError(f"--batch {args.batch} must be at least 1", "e.g. --batch 16, or leave it out")
+    if not (math.isfinite(args.checkpoint) and args.checkpoint >= 0):
+        raise ConfigError(f"--checkpoint {args.checkpoint!r} is not a number of seconds >= 0", "e.g. --checkpoint 5")
+    if not (math.isfinite(args.dask_timeout) and args.dask_timeout > 0):
+        raise ConfigError(f"--dask-timeout {args.dask_timeout!r} is not a positive number of seconds",
+                          "e.g. --dask-timeout 10")
+    if args.dask is not None and args.dask != "local" and not DASK_ADDRESS_RE.match(args.dask):
+        raise ConfigError(f"--dask {args.dask!r} is not a scheduler address",
+                          "give tcp://HOST:PORT (e.g. tcp://127.0.0.1:8786) or 'local'")
+    if args.retry_errors and not args.resume:
+        raise ConfigError("--retry-errors needs --resume", "add --resume")
+    if args.record_dir is not None and args.record_dir.exists() and not args.record_dir.is_dir():
+        raise ConfigError(f"--record-dir {args.record_dir} is a file, not a folder",
+                          "give a folder (it is created when missing)")
+
+
+def _inputs(args, spec) -> list:
+    """The files a campaign reads: no output may be one of them."""
+    found = [spec_path(args.spec)] if args.spec else []
+    return found + [Path(f) for f in spec.firmware]
+
+
 def _run(args) -> int:
     from ..campaign.driver import format_rate, run_campaign
     from ..campaign.executors import available_cores
     from ..campaign.report import build_report, evaluate_gates
     from ..campaign.results import check_target
 
+    check_run_options(args)
     spec = spec_from_args(args)
-    if args.jobs is not None and args.jobs < 1:
-        raise ConfigError(f"--jobs {args.jobs} must be at least 1", "e.g. --jobs 2")
-    if args.retry_errors and not args.resume:
-        raise ConfigError("--retry-errors needs --resume", "add --resume")
     jobs = args.jobs or len(available_cores())
-    kept = check_target(args.out, args.resume, args.overwrite)
+    kept = check_target(args.out, args.resume, args.overwrite, inputs=_inputs(args, spec))
     if args.record_dir is not None:
         args.record_dir.mkdir(parents=True, exist_ok=True)
     outcome = run_campaign(spec, args.out, kept, jobs=jobs, dask=args.dask, retry_errors=args.retry_errors,
@@ -188,20 +226,30 @@ def _verdict(failed_rows: list, gates: list) -> int:
 
 
 def _report(args) -> int:
-    from ..campaign.report import DEFAULT_METRICS, build_report, evaluate_gates, render_markdown, render_text, write_plots
+    from ..campaign.report import (DEFAULT_METRICS, build_report, check_plot_files, check_plots_folder,
+                                   evaluate_gates, render_markdown, render_text, write_plots)
     from ..campaign.results import read_results
-    from ..campaign.spec import load_spec, default_spec_path, spec_from_dict
+    from ..campaign.spec import load_spec, spec_from_dict
+    from ..record.output import check_output, write_output
     import tomllib
 
     rows, spec_text = read_results(args.results)
+    inputs = [args.results] + ([spec_path(args.spec)] if args.spec else [])
+    if args.markdown is not None:
+        check_output(args.markdown, args.overwrite, inputs, what="--markdown")
+    if args.plots is not None:
+        check_plots_folder(args.plots, inputs)
     if args.spec:
-        path = Path(args.spec)
-        spec = load_spec(path if path.exists() or not default_spec_path(args.spec).exists() else default_spec_path(args.spec))
+        spec = load_spec(spec_path(args.spec))
     elif spec_text:
         spec = spec_from_dict(tomllib.loads(spec_text), source=spec_text, origin=str(args.results))
     else:
         spec = None
+    if args.metric:
+        check_metrics(rows, args.metric)
     rep = build_report(rows, tuple(args.metric) if args.metric else DEFAULT_METRICS, mm=args.mm)
+    if args.plots is not None:
+        check_plot_files(rep, args.plots, args.overwrite, inputs)
     gates = evaluate_gates(rep, spec.gates) if spec is not None and spec.gates else []
     if args.json:
         out = {"rows": len(rows), "ok": rep.n_ok, "failed": rep.n_failed, "axes": rep.shown,
@@ -217,11 +265,20 @@ def _report(args) -> int:
         sys.stdout.write(render_text(rep))
         for g in gates:
             print(f"gate {'passed' if g.passed else 'FAILED'}: {g.gate.describe()}: {g.detail}")
-    if args.markdown:
-        args.markdown.write_text(render_markdown(rep, args.quote))
-    if args.plots:
-        write_plots(rep, args.plots)
+    if args.markdown is not None:
+        write_output(args.markdown, render_markdown(rep, args.quote), args.overwrite, inputs, what="--markdown")
+    if args.plots is not None:
+        write_plots(rep, args.plots, args.overwrite, inputs)
     return _verdict([r for r in rows if r.get("status") != "ok"], gates)
+
+
+def check_metrics(rows: list, metrics: list) -> None:
+    """Each --metric is a numeric column of the table: an unknown name is refused, not reported as nothing."""
+    known = sorted({k for r in rows for k in r})
+    for m in metrics:
+        if m not in known:
+            shown = ", ".join(k for k in known if k.endswith(("_m", "_tau2")))[:200] or ", ".join(known)[:200]
+            raise ConfigError(f"--metric {m!r} is not a figure of the results table", f"choose one of {shown}")
 
 
 def run(args) -> int:

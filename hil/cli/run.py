@@ -12,6 +12,7 @@ from ..session import CONTROLLERS, SCENARIOS, VARIATIONS, Session, SessionConfig
 from ..summary import format_table, session_rows
 from ..session import VerdictCriteria
 from ..params import DEFAULT_BAUD
+from ..errors import ConfigError
 
 _DEFAULT = VerdictCriteria()
 
@@ -105,6 +106,10 @@ def add_session_arguments(p: argparse.ArgumentParser, default_profile: str = "pa
     v.add_argument("--max-step-period-fraction", type=float, default=_DEFAULT.max_step_period_fraction,
                    metavar="F", help="AVR only: longest firmware step over the control period "
                                      f"(default {_DEFAULT.max_step_period_fraction:g})")
+    v.add_argument("--max-status-fraction", action="append", default=[], metavar="BIT=F",
+                   help="most steps the firmware may flag with a status bit, as a fraction (repeatable; bits: "
+                        + ", ".join(f"{k} {'1-min-reply-fraction' if f is None else f'{f:g}'}"
+                                    for k, f in _DEFAULT.max_status_fraction.items()) + ")")
 
 
 def verdict_from_args(args) -> VerdictCriteria:
@@ -113,7 +118,25 @@ def verdict_from_args(args) -> VerdictCriteria:
                            max_rms_position_error_m=args.max_rms_error,
                            max_position_error_m=args.max_position_error,
                            max_deadline_miss_fraction=args.max_deadline_miss_fraction,
-                           max_step_period_fraction=args.max_step_period_fraction)
+                           max_step_period_fraction=args.max_step_period_fraction,
+                           max_status_fraction={**_DEFAULT.max_status_fraction,
+                                                **status_limits(args.max_status_fraction)})
+
+
+def status_limits(items: list) -> dict:
+    """--max-status-fraction BIT=F, ... as {bit: fraction}; ConfigError (exit 2) on a malformed one."""
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise ConfigError(f"--max-status-fraction {item!r} is not BIT=F",
+                              "write e.g. --max-status-fraction sensor_fault=0.9") from None
+        if not sep:
+            raise ConfigError(f"--max-status-fraction {item!r} is not BIT=F",
+                              "write e.g. --max-status-fraction sensor_fault=0.9")
+    return out
 
 
 def config_from_args(args) -> SessionConfig:

@@ -6,7 +6,7 @@ from dataclasses import asdict, dataclass, field
 
 from ..summary import link_figures, telemetry_freshness, timing_figures
 from .estimate import estimate_figures
-from .verdict import judge
+from .verdict import count_status, judge
 
 
 @dataclass
@@ -77,11 +77,13 @@ def build_result(cfg, *, world, port, steps, agreement, faults, telem_div: int, 
     if faults is not None:
         link.update(faults.figures())
     answered = sum(s.answered for s in steps)
+    status = count_status(s.status for s in steps)
+    timing["status_steps"] = status
     verdict = judge(cfg.verdict, steps=len(steps), answered=answered,
                     misses=timing["deadline_misses"], rms_m=metrics.get("rms_position_error_m"),
                     max_m=metrics.get("max_position_error_m"), realtime=cfg.is_realtime,
                     board=ident.get("board"), step_cycles_max=timing.get("step_cycles_max"),
-                    cycles_per_period=timing.get("cycles_per_period"))
+                    cycles_per_period=timing.get("cycles_per_period"), status_counts=status)
     timing["replies"] = answered
     record = str(cfg.record) if cfg.record else None
     return SessionResult(config={**asdict(cfg), "record": record}, identity=ident, metrics=metrics, link=link,

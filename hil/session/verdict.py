@@ -12,6 +12,24 @@ import math
 from dataclasses import asdict, dataclass, field
 
 from ..errors import ConfigError
+from plant.wire import HilStatus
+
+# The HIL_ACTUATOR status bits the verdict judges: a bit the firmware raises says the loop ran degraded.
+STATUS_BITS = {"sensor_fault": int(HilStatus.SENSOR_FAULT), "link_loss": int(HilStatus.LINK_LOSS),
+               "saturated": int(HilStatus.SATURATED), "duty_saturated": int(HilStatus.DUTY_SATURATED),
+               "boundary": int(HilStatus.BOUNDARY)}
+STATUS_LIMITS = {"sensor_fault": 0.0, "link_loss": None, "saturated": 0.5, "duty_saturated": 0.5, "boundary": 1.0}
+
+
+def count_status(statuses) -> dict:
+    """{bit name: steps whose HIL_ACTUATOR.status had it} over a session's replies."""
+    out = dict.fromkeys(STATUS_BITS, 0)
+    for st in statuses:
+        if st:
+            for name, bit in STATUS_BITS.items():
+                if st & bit:
+                    out[name] += 1
+    return out
 
 
 @dataclass
@@ -26,6 +44,9 @@ class VerdictCriteria:
 
     min_steps: int = 10
     min_reply_fraction: float = 0.95
+    # most steps the firmware may flag with each status bit, as a fraction (--max-status-fraction NAME=F);
+    # link_loss None: the complement of min_reply_fraction (a session allowed to lose frames may see it)
+    max_status_fraction: dict = field(default_factory=lambda: dict(STATUS_LIMITS))
     max_rms_position_error_m: float = 0.10
     max_position_error_m: float = 0.30
     max_deadline_miss_fraction: float = 0.05      # judged in real time only
@@ -41,6 +62,13 @@ class VerdictCriteria:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0.0 <= v <= 1.0):
                 raise ConfigError(f"{flag} {v!r} is not a fraction", f"give a number in [0, 1], e.g. {flag} 0.9")
+        for name, v in self.max_status_fraction.items():
+            if name not in STATUS_BITS:
+                raise ConfigError(f"--max-status-fraction {name}: no such status bit",
+                                  f"use one of {', '.join(STATUS_BITS)}")
+            if v is not None and not (isinstance(v, (int, float)) and 0.0 <= v <= 1.0):
+                raise ConfigError(f"--max-status-fraction {name}={v!r} is not a fraction",
+                                  f"give a number in [0, 1], e.g. --max-status-fraction {name}=0.1")
         for name, flag in (("max_rms_position_error_m", "--max-rms-error"),
                            ("max_position_error_m", "--max-position-error"),
                            ("max_step_period_fraction", "--max-step-period-fraction")):
@@ -109,15 +137,32 @@ def _le(measured, limit) -> bool:
     return measured is not None and not (isinstance(measured, float) and math.isnan(measured)) and measured <= limit
 
 
+def status_criteria(c: VerdictCriteria, steps: int, counts: dict | None) -> list[Criterion]:
+    """One criterion per judged status bit: the fraction of steps the firmware flagged with it, its count
+    named (a sensor fault on 500 of 600 steps fails the session even when the tracking held)."""
+    if counts is None:
+        return []
+    out = []
+    for name, limit in c.max_status_fraction.items():
+        if limit is None:
+            limit = round(1.0 - c.min_reply_fraction, 12) if name == "link_loss" else 1.0
+        n = int(counts.get(name, 0))
+        frac = n / steps if steps else 0.0
+        out.append(Criterion(f"{name}_fraction", f"--max-status-fraction {name}=F", frac, limit, "<=",
+                             frac <= limit, f"{n} of {steps} steps flagged HIL_STATUS_{name.upper()} by the firmware"))
+    return out
+
+
 def judge(c: VerdictCriteria, *, steps: int, answered: int, misses: int, rms_m: float | None,
           max_m: float | None, realtime: bool, board: str | None, step_cycles_max: float | None,
-          cycles_per_period: float | None) -> Verdict:
+          cycles_per_period: float | None, status_counts: dict | None = None) -> Verdict:
     """The verdict of a session from its figures (the one place it is decided)."""
     frac = answered / steps if steps else 0.0
     out = [
         Criterion("steps", "--min-steps", steps, c.min_steps, ">=", steps >= c.min_steps),
         Criterion("reply_fraction", "--min-reply-fraction", frac, c.min_reply_fraction, ">=",
                   steps > 0 and frac >= c.min_reply_fraction, f"{answered} of {steps} frames answered"),
+        *status_criteria(c, steps, status_counts),
         Criterion("rms_position_error_m", "--max-rms-error", rms_m, c.max_rms_position_error_m, "<=",
                   _le(rms_m, c.max_rms_position_error_m)),
         Criterion("max_position_error_m", "--max-position-error", max_m, c.max_position_error_m, "<=",

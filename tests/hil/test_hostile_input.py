@@ -1,0 +1,238 @@
+"""Hostile input, one case per attack of the review (issue 27): files destroyed, the wrong thing run, verdicts
+that stay open, campaigns that hang or lose rows, raw exceptions instead of a line with the fix.
+
+Every case runs the real command (in this process through ``hil.cli.main``, or in a subprocess where exit
+paths and signals matter) and asserts what a user sees: the exit code, one line naming the problem, and the
+files as they were. The module grows with each case found.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT
+from hil.cli import main
+
+PY = sys.executable
+GRID = ["--target", "reference", "--scenario", "rect", "--controller", "h2,ah2", "--uncertainty", "0.2",
+        "--duration", "2", "--jobs", "1", "--quiet"]
+
+
+def digest(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def one_line_error(capsys, *words) -> str:
+    """The one stderr line of a refused command; every word in it (case-insensitive), no traceback."""
+    err = capsys.readouterr().err
+    assert "Traceback" not in err, err
+    lines = [ln for ln in err.strip().splitlines() if ln]
+    assert len(lines) == 1, err
+    for w in words:
+        assert w.lower() in lines[0].lower(), lines[0]
+    return lines[0]
+
+
+def hil(*args, timeout=300, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([PY, "-m", "hil", *map(str, args)], cwd=ROOT, capture_output=True, text=True,
+                          timeout=timeout, **kw)
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    """A small campaign's results table (8 reference runs), and the folder it is in."""
+    d = tmp_path_factory.mktemp("camp")
+    out = d / "R.parquet"
+    assert main(["campaign", "run", "--out", str(out), *GRID, "--uncertainty", "0,0.2", "--seeds", "0..1"]) == 0
+    return out
+
+
+# ---- files destroyed or the wrong thing run ----------------------------------------------------------
+
+def test_report_markdown_onto_its_own_results_is_refused(results, capsys):
+    before = digest(results)
+    capsys.readouterr()
+    assert main(["campaign", "report", str(results), "--markdown", str(results)]) == 2
+    one_line_error(capsys, "same file", str(results))
+    assert digest(results) == before
+    link = results.parent / "hard-link.md"      # by inode, not by name
+    os.link(results, link)
+    try:
+        assert main(["campaign", "report", str(results), "--markdown", str(link), "--overwrite"]) == 2
+        one_line_error(capsys, "same file")
+        assert digest(results) == before
+    finally:
+        link.unlink()
+
+
+def test_report_markdown_never_replaces_an_existing_file_unasked(results, tmp_path, capsys):
+    rec = tmp_path / "rec.mcap"
+    rec.write_bytes(b"a recording\n" * 100)
+    before = digest(rec)
+    capsys.readouterr()
+    assert main(["campaign", "report", str(results), "--markdown", str(rec)]) == 2
+    one_line_error(capsys, "already exists", "--overwrite")
+    assert digest(rec) == before
+    assert main(["campaign", "report", str(results), "--markdown", str(rec), "--overwrite"]) == 0
+    assert rec.read_text().startswith("8 runs")
+    assert main(["campaign", "report", str(results), "--markdown", str(tmp_path)]) == 2
+    one_line_error(capsys, "is a folder")
+    assert [p.name for p in tmp_path.iterdir()] == ["rec.mcap"]     # no partial left behind
+
+
+def test_report_plots_never_replace_existing_figures_unasked(results, tmp_path, capsys):
+    figs = tmp_path / "figs"
+    assert main(["campaign", "report", str(results), "--plots", str(figs)]) == 0
+    made = sorted(figs.iterdir())
+    assert made and all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in made)
+    made[0].write_bytes(b"my own figure")
+    capsys.readouterr()
+    assert main(["campaign", "report", str(results), "--plots", str(figs)]) == 2
+    one_line_error(capsys, "already exists", "--overwrite")
+    assert made[0].read_bytes() == b"my own figure"
+    assert main(["campaign", "report", str(results), "--plots", str(figs), "--overwrite"]) == 0
+    assert made[0].read_bytes()[:4] == b"\x89PNG"
+    assert not [p for p in figs.iterdir() if ".partial" in p.name]
+    capsys.readouterr()
+    assert main(["campaign", "report", str(results), "--plots", str(made[0])]) == 2      # --plots FILE
+    one_line_error(capsys, "not a folder")
+
+
+def test_campaign_out_onto_its_spec_is_refused_even_with_overwrite(tmp_path, capsys):
+    spec = tmp_path / "c.toml"
+    spec.write_text('[campaign]\nname = "c"\nduration_s = 2.0\nseeds = "0..1"\n')
+    before = digest(spec)
+    assert main(["campaign", "run", str(spec), "--out", str(spec), "--overwrite", "--jobs", "1", "--quiet"]) == 2
+    one_line_error(capsys, "same file", "input")
+    assert digest(spec) == before
+
+
+def test_campaign_out_a_folder_is_refused_before_running(tmp_path, capsys):
+    t0 = time.monotonic()
+    assert main(["campaign", "run", "--out", str(tmp_path), "--overwrite", *GRID, "--duration", "500",
+                 "--seeds", "0..3"]) == 2
+    one_line_error(capsys, "is a folder")
+    assert list(tmp_path.iterdir()) == []
+    assert time.monotonic() - t0 < 60            # refused, not 8 runs of 500 s and then lost
+
+
+def test_board_virtual_never_turns_a_recording_into_a_flash_image(tmp_path, capsys):
+    from hil.paths import FIRMWARE_HEX
+
+    rec = tmp_path / "rec.mcap"
+    rec.write_bytes(b"\x89MCAP0\r\n" + b"\0" * 5000)
+    before = digest(rec)
+    assert main(["board", "virtual", "--flash", str(rec), "--load", str(FIRMWARE_HEX)]) == 2
+    one_line_error(capsys, "not a flash image", str(rec))
+    assert digest(rec) == before
+    assert main(["board", "virtual", "--flash", str(rec)]) == 2
+    one_line_error(capsys, "not a flash image")
+    assert digest(rec) == before
+
+
+def test_flash_image_is_written_beside_and_never_over_its_hex(tmp_path):
+    from hil.board.image import FLASH_SIZE, write_image
+    from hil.paths import FIRMWARE_HEX
+    from hil.record.output import OutputError
+
+    img = tmp_path / "flash.img"
+    write_image(img, FIRMWARE_HEX)
+    assert img.stat().st_size == FLASH_SIZE
+    write_image(img, FIRMWARE_HEX)                 # an image is replaced by an image
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["flash.img"]
+    hex_copy = tmp_path / "fw.hex"
+    shutil.copy(FIRMWARE_HEX, hex_copy)
+    with pytest.raises(OutputError):
+        write_image(hex_copy, hex_copy)
+    assert hex_copy.read_bytes() == Path(FIRMWARE_HEX).read_bytes()
+
+
+def test_campaign_firmware_that_is_not_an_elf_is_refused(tmp_path, capsys, avr_elf, host_binary):
+    echo = tmp_path / "echo_fw"
+    echo.write_text("#!/bin/sh\necho hi\n")
+    echo.chmod(0o755)
+    out = tmp_path / "r.parquet"
+    for target in ("sim", "host"):
+        assert main(["campaign", "run", "--out", str(out), "--target", target, "--firmware", str(echo),
+                     "--duration", "1", "--jobs", "1", "--quiet"]) == 2
+        one_line_error(capsys, "not an elf", str(echo))
+    # an AVR build given to a host-only grid would be dropped and the default host build run: refused
+    assert main(["campaign", "run", "--out", str(out), "--target", "host", "--firmware", str(avr_elf),
+                 "--duration", "1", "--jobs", "1", "--quiet"]) == 2
+    one_line_error(capsys, "sim build", "--target sim")
+    assert not out.exists()
+    from hil.campaign.firmware import build_target
+
+    assert build_target(avr_elf) == "sim" and build_target(host_binary) == "host"
+
+
+@pytest.fixture(scope="module")
+def serial_and_pins_recordings(tmp_path_factory, avr_elf, robot_elf):
+    from hil.session import Session, SessionConfig
+
+    d = tmp_path_factory.mktemp("boards")
+    serial, pins = d / "serial.mcap", d / "pins.mcap"
+    Session(SessionConfig(target="sim", duration_s=0.3, record=serial, elf=avr_elf)).run()
+    Session(SessionConfig(target="sim", scenario="field", duration_s=0.3, record=pins, elf=robot_elf,
+                          profile="robot", io="pins")).run()
+    return serial, pins
+
+
+def test_replay_refuses_a_build_of_the_other_board(serial_and_pins_recordings, robot_elf, host_binary, avr_elf,
+                                                   capsys):
+    serial, pins = serial_and_pins_recordings
+    capsys.readouterr()
+    assert main(["replay", str(serial), "--target", "sim", "--firmware", str(robot_elf)]) == 2
+    one_line_error(capsys, "--io serial", "robot board")
+    assert main(["replay", str(pins), "--target", "host", "--firmware", str(host_binary)]) == 2
+    one_line_error(capsys, "--io pins", "robot build")
+    assert main(["replay", str(pins), "--target", "sim", "--firmware", str(avr_elf)]) == 2
+    one_line_error(capsys, "--io pins")
+    # the right builds still replay
+    assert main(["replay", str(serial), "--target", "sim", "--firmware", str(avr_elf)]) == 0
+    assert main(["replay", str(pins), "--target", "sim", "--firmware", str(robot_elf)]) == 0
+
+
+# ---- verdicts that stay open -------------------------------------------------------------------------
+
+@pytest.mark.parametrize("fault", ["imu_nak@1", "encoder_stuck:1@1"])
+def test_a_sensor_fault_the_firmware_raises_fails_the_session_by_name(fault, robot_elf, capsys):
+    rc = main(["run", "--target", "sim", "--io", "pins", "--profile", "robot", "--scenario", "field",
+               "--duration", "3", "--firmware", str(robot_elf), "--pin-fault", fault, "--quiet", "--json"])
+    out = capsys.readouterr()
+    assert rc == 1, out.err
+    result = json.loads(out.out)
+    crit = {c["name"]: c for c in result["verdict"]["criteria"]}["sensor_fault_fraction"]
+    n = result["status_steps"]["sensor_fault"]
+    assert crit["passed"] is False and n >= 100 and crit["note"].startswith(f"{n} of 300 steps")
+    assert "sensor_fault_fraction" in result["failure"] and "HIL_STATUS_SENSOR_FAULT" in out.err
+    # asked for: a session expected to degrade relaxes it explicitly
+    rc = main(["run", "--target", "sim", "--io", "pins", "--profile", "robot", "--scenario", "field",
+               "--duration", "3", "--firmware", str(robot_elf), "--pin-fault", fault, "--quiet", "--json",
+               "--max-status-fraction", "sensor_fault=1", "--max-rms-error", "100", "--max-position-error", "100"])
+    assert rc == 0, capsys.readouterr().err
+
+
+def test_status_bits_are_judged_with_their_counts():
+    from hil.session.verdict import VerdictCriteria, count_status, judge
+
+    counts = count_status([0, 1, 1 | 128, 8, 8, 8, 4, 2, 2] + [1] * 11)
+    assert counts == {"sensor_fault": 1, "link_loss": 2, "saturated": 3, "duty_saturated": 0, "boundary": 1}
+    common = dict(steps=20, answered=20, misses=0, rms_m=0.01, max_m=0.02, realtime=False, board="avr",
+                  step_cycles_max=1.0, cycles_per_period=10.0)
+    v = judge(VerdictCriteria(), status_counts=counts, **common)
+    assert [c.name for c in v.failed] == ["sensor_fault_fraction", "link_loss_fraction"]
+    assert "1 of 20 steps flagged HIL_STATUS_SENSOR_FAULT" in v.reason()
+    healthy = judge(VerdictCriteria(), status_counts=count_status([1] * 20), **common)
+    assert healthy.passed
+    saturated = judge(VerdictCriteria(), status_counts=count_status([9] * 20), **common)
+    assert [c.name for c in saturated.failed] == ["saturated_fraction"]
