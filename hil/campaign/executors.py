@@ -25,6 +25,36 @@ class WorkerLost(RuntimeError):
     """The campaign worker running a task died (killed, crashed): the task's runs are error rows."""
 
 
+def keep_resource_tracker(stream=None) -> bool:
+    """multiprocessing's resource tracker killed under a campaign: start its successor now, its stderr on
+    /dev/null, and say so in one line. Left alone, multiprocessing relaunches it at the next semaphore
+    unregistered, and the new one prints a KeyError traceback for each semaphore it never saw. True when a
+    dead tracker was replaced."""
+    import sys
+    import warnings
+    from multiprocessing import resource_tracker as rt
+
+    tracker = getattr(rt, "_resource_tracker", None)
+    check = getattr(tracker, "_check_alive", None)
+    if tracker is None or check is None or getattr(tracker, "_fd", None) is None or check():
+        return False
+    old_pid = getattr(tracker, "_pid", None)
+    saved = os.dup(2)
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, 2)
+        os.close(null)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            tracker.ensure_running()
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+    print(f"hil campaign: note: multiprocessing's resource tracker (pid {old_pid}) was killed; a new one runs "
+          "(semaphores of this campaign may be left in /dev/shm)", file=stream or sys.stderr)
+    return True
+
+
 def _death(code: int | None) -> str:
     if code is not None and code < 0:
         try:
@@ -110,13 +140,28 @@ class LocalExecutor:
         pending: dict = {}
         queue = [(t, 0) for t in tasks]
         queue.reverse()
+        procs: dict = {}             # pid -> Process of the current pool (kept: a broken pool forgets them)
         while queue or pending:
+            broken = False
             while queue and len(pending) < 2 * self.jobs:      # a short queue: an interrupt loses little
-                task, tries = queue.pop()
+                task, tries = queue[-1]
                 seq = next(self._seq)
-                pending[self.pool.submit(run_tracked, task, seq)] = (task, seq, tries)
-            procs = dict(getattr(self.pool, "_processes", None) or {})
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                try:
+                    fut = self.pool.submit(run_tracked, task, seq)
+                except BrokenProcessPool:                       # it broke since the last wait
+                    broken = True
+                    break
+                queue.pop()
+                pending[fut] = (task, seq, tries)
+                procs.update(getattr(self.pool, "_processes", None) or {})
+            done: set = set(pending)
+            if broken:
+                wait(pending)
+            else:
+                done = set()
+                while not done:         # wakes each second: a killed resource tracker is replaced at once
+                    done = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)[0]
+                    keep_resource_tracker()
             caught = []
             for fut in done:
                 task, seq, tries = pending.pop(fut)
@@ -128,7 +173,7 @@ class LocalExecutor:
                 except Exception as exc:      # noqa: BLE001 - a task that could not come back: error rows
                     rows = _task_failed(task, exc)
                 yield task, rows
-            if not caught:
+            if not caught and not broken:
                 continue
             caught += list(pending.values())     # a broken pool fails every task it held
             pending.clear()
@@ -140,6 +185,7 @@ class LocalExecutor:
                 else:
                     queue.append((task, tries + 1))     # never started, or stopped with the pool: run again
             self._restart()
+            procs = {}
 
     def _lost(self, procs: dict) -> dict:
         """{sequence number: how its worker died} for the tasks held by workers that died on their own (the
@@ -164,16 +210,19 @@ class LocalExecutor:
         return lost
 
     def _restart(self) -> None:
+        keep_resource_tracker()
         self.pool.shutdown(wait=True, cancel_futures=True)
         self.restarts += 1
         self.pool = self._new_pool()
 
     def close(self) -> None:
+        keep_resource_tracker()
         self.pool.shutdown(wait=True, cancel_futures=True)
 
     def abort(self) -> None:
         """Interrupted: stop the workers now instead of letting them finish their tasks (the pool has no
         public way to do that; its processes are in _processes)."""
+        keep_resource_tracker()
         for proc in list(getattr(self.pool, "_processes", {}).values()):
             proc.terminate()
         self.pool.shutdown(wait=True, cancel_futures=True)

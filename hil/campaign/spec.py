@@ -56,18 +56,15 @@ def parse_seeds(value: Any) -> list[int]:
         text = str(item).strip()
         lo, sep, hi = text.partition("..")
         try:
-            if sep:
-                a, b = int(lo), int(hi)
-                if b < a:
-                    raise ValueError
-                if b - a + 1 > MAX_RUNS:
-                    raise ConfigError(f"seeds: {text!r} is {b - a + 1:,} seeds, more than a campaign may run "
-                                      f"({MAX_RUNS:,} runs)", "give a smaller range, e.g. \"0..99\"")
-                out.update(range(a, b + 1))
-            else:
-                out.add(int(text))
+            a, b = (int(lo), int(hi)) if sep else (int(text), int(text))
+            if b < a:
+                raise ValueError
         except ValueError:
             raise ConfigError(f"seeds: {text!r} is not a seed or a range", "write e.g. \"0..99\" (inclusive)") from None
+        if b - a + 1 > MAX_RUNS:
+            raise ConfigError(f"seeds: {text!r} is {b - a + 1:,} seeds, more than a campaign may run "
+                              f"({MAX_RUNS:,} runs)", "give a smaller range, e.g. \"0..99\"")
+        out.update(range(a, b + 1))
     if not out or min(out) < 0:
         raise ConfigError("seeds: need at least one seed >= 0", "write e.g. seeds = \"0..9\"")
     return sorted(out)

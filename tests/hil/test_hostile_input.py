@@ -236,3 +236,149 @@ def test_status_bits_are_judged_with_their_counts():
     assert healthy.passed
     saturated = judge(VerdictCriteria(), status_counts=count_status([9] * 20), **common)
     assert [c.name for c in saturated.failed] == ["saturated_fraction"]
+
+
+# ---- campaigns ---------------------------------------------------------------------------------------
+
+def test_a_fifo_as_the_spec_is_refused_not_waited_on(tmp_path):
+    fifo = tmp_path / "c.toml"
+    os.mkfifo(fifo)
+    done = hil("campaign", "run", fifo, "--out", tmp_path / "r.parquet", timeout=120)
+    assert done.returncode == 2 and "FIFO" in done.stderr and "Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--seeds", "0..999999999"], ["1,000,000,000 seeds", "smaller range"]),
+    (["--seeds", "0..150000", "--uncertainty", "0,0.1"], ["600,004 runs", "split"]),
+    (["--batch", "-1"], ["--batch -1", "at least 1"]),
+    (["--batch", "0"], ["--batch 0"]),
+    (["--rate", "0"], ["rate_hz 0", "out of range"]),
+    (["--checkpoint", "nan"], ["--checkpoint nan"]),
+    (["--dask", "nonsense"], ["--dask 'nonsense'", "tcp://"]),
+    (["--dask-timeout", "-1"], ["--dask-timeout -1"]),
+    (["--duration", "inf"], ["duration_s", "positive"]),
+])
+def test_campaign_options_that_cannot_run_are_refused_at_once(args, words, tmp_path, capsys):
+    out = tmp_path / "r.parquet"
+    assert main(["campaign", "run", "--out", str(out), "--quiet", *args]) == 2
+    one_line_error(capsys, *words)
+    assert not out.exists()
+
+
+def test_record_dir_a_file_is_refused(tmp_path, capsys):
+    f = tmp_path / "notes.txt"
+    f.write_text("mine\n")
+    assert main(["campaign", "run", "--out", str(tmp_path / "r.parquet"), "--record-dir", str(f), *GRID]) == 2
+    one_line_error(capsys, "--record-dir", "is a file")
+    assert f.read_text() == "mine\n"
+
+
+def _running(ex, deadline_s=300.0) -> int:
+    """A slot whose worker is running a task (the driver's own table), waiting for one."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < deadline_s:
+        busy = [i for i, seq in enumerate(ex.running) if seq >= 0]
+        if busy:
+            return busy[0]
+        time.sleep(0.01)
+    pytest.fail("no campaign worker started a task")
+
+
+def test_a_worker_killed_mid_task_is_a_failed_row_and_the_campaign_goes_on(tmp_path):
+    """SIGKILL of one local worker while it runs a task: that task's runs are error rows naming the signal,
+    every other run completes on a restarted pool, the results table holds every row."""
+    import threading
+
+    from hil.campaign.driver import run_campaign
+    from hil.campaign.executors import LocalExecutor
+    from hil.campaign.spec import CampaignSpec
+
+    spec = CampaignSpec(controller=["h2", "ah2"], duration_s=[100.0], seeds=[0, 1, 2])
+    ex = LocalExecutor(2)
+    killed = {}
+
+    def kill_one():
+        slot = _running(ex)
+        killed["pid"], killed["seq"] = ex.pids[slot], ex.running[slot]
+        os.kill(ex.pids[slot], signal.SIGKILL)
+
+    try:
+        ex.wait_ready()
+        killer = threading.Thread(target=kill_one)
+        killer.start()
+        outcome = run_campaign(spec, tmp_path / "r.parquet", [], progress=False, executor=ex, batch=1)
+        killer.join()
+        assert ex.restarts == 1
+    finally:
+        ex.close()
+    bad = [r for r in outcome.rows if r["status"] != "ok"]
+    assert len(outcome.rows) == 6 and len(bad) == 1, bad
+    assert bad[0]["error"] == f"WorkerLost: campaign worker pid {killed['pid']} killed by SIGKILL while running it"
+    from hil.campaign.results import read_results
+
+    assert len(read_results(tmp_path / "r.parquet")[0]) == 6
+
+
+def _descendants(pid: int) -> list:
+    import psutil
+
+    return psutil.Process(pid).children(recursive=True)
+
+
+def _alive(procs) -> list:
+    import psutil
+
+    out = []
+    for p in procs:
+        try:
+            if p.is_running() and p.status() != psutil.STATUS_ZOMBIE:
+                out.append(p.pid)
+        except psutil.NoSuchProcess:
+            pass
+    return out
+
+
+def _campaign_proc(out: Path) -> subprocess.Popen:
+    return subprocess.Popen([PY, "-m", "hil", "campaign", "run", "--out", str(out), "--controller", "h2,ah2",
+                             "--duration", "100", "--seeds", "0..5", "--jobs", "2", "--batch", "1", "--quiet",
+                             "--checkpoint", "0"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for(pred, what: str, deadline_s: float = 300.0):
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < deadline_s:
+        if pred():
+            return
+        time.sleep(0.05)
+    pytest.fail(f"timed out waiting for {what}")
+
+
+def test_no_process_outlives_a_campaign_whose_driver_is_killed(tmp_path):
+    out = tmp_path / "r.parquet"
+    proc = _campaign_proc(out)
+    try:
+        _wait_for(out.exists, "the first checkpoint")
+        kids = _descendants(proc.pid)
+        assert len(kids) >= 3                      # two workers and the resource tracker
+    finally:
+        proc.kill()
+        proc.communicate()
+    _wait_for(lambda: not _alive(kids), f"the campaign's processes to end ({_alive(kids)} left)", 120)
+
+
+def test_killing_the_resource_tracker_is_one_line_not_tracebacks(tmp_path):
+    out = tmp_path / "r.parquet"
+    proc = _campaign_proc(out)
+    try:
+        _wait_for(out.exists, "the first checkpoint")
+        tracker = [k for k in _descendants(proc.pid) if "resource_tracker" in " ".join(k.cmdline())]
+        assert len(tracker) == 1
+        tracker[0].send_signal(signal.SIGKILL)
+        _, err = proc.communicate(timeout=600)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err and "KeyError" not in err, err
+    assert "resource tracker" in err and len(err.strip().splitlines()) == 1, err
