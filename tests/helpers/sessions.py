@@ -4,6 +4,7 @@ from __future__ import annotations
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -25,3 +26,15 @@ def hil(*args, preexec_fn=None) -> subprocess.CompletedProcess:
     """``python -m hil ARGS`` from the checkout, output captured."""
     return subprocess.run([sys.executable, "-m", "hil", *map(str, args)], capture_output=True, text=True, cwd=ROOT,
                           preexec_fn=preexec_fn)
+
+
+def wait_for(pred, timeout_s: float, what: str) -> None:
+    """Poll ``pred`` until it holds; a test failure naming ``what`` after ``timeout_s`` (generous: load)."""
+    import pytest
+
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout_s:
+        if pred():
+            return
+        time.sleep(0.02)
+    pytest.fail(f"timed out waiting for {what}")

@@ -21,6 +21,7 @@ import pytest
 
 from conftest import ROOT
 from hil.cli import main
+from helpers.sessions import wait_for
 
 PY = sys.executable
 GRID = ["--target", "reference", "--scenario", "rect", "--controller", "h2,ah2", "--uncertainty", "0.2",
@@ -345,12 +346,7 @@ def _campaign_proc(out: Path) -> subprocess.Popen:
 
 
 def _wait_for(pred, what: str, deadline_s: float = 300.0):
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < deadline_s:
-        if pred():
-            return
-        time.sleep(0.05)
-    pytest.fail(f"timed out waiting for {what}")
+    wait_for(pred, deadline_s, what)
 
 
 def test_no_process_outlives_a_campaign_whose_driver_is_killed(tmp_path):

@@ -15,6 +15,7 @@ import pytest
 from hil.campaign.firmware import sha256_file
 from hil.campaign.results import read_results
 from hil.cli import main
+from helpers.sessions import wait_for as _wait_for
 
 pytestmark = pytest.mark.slow
 BIN = Path(sys.executable).parent
@@ -22,13 +23,6 @@ GRID = ["--target", "reference", "--scenario", "rect", "--controller", "h2,ah2",
         "--duration", "4", "--seeds", "0..2", "--quiet"]
 
 
-def _wait_for(pred, timeout_s: float, what: str):
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout_s:
-        if pred():
-            return
-        time.sleep(0.02)
-    pytest.fail(f"timed out waiting for {what}")
 
 
 @pytest.fixture(scope="module")
