@@ -27,8 +27,9 @@ def link_figures(tx, rx, telemetry, duration_s: float, baud: int, sim: bool) -> 
     """Bytes per second and utilisation each way, frames and errors on each side."""
     bits = 11 if sim else 10      # simavr always adds a parity bit to the UART frame
     dur = duration_s if duration_s >= MIN_RATE_S else None   # no rate over less than a millisecond: null
-    fw = {name: unwrap_u16(getattr(m, name) for m in telemetry)
-          for name in ("frames_ok", "crc_errors", "rejected", "seq_gaps", "overruns", "link_losses")}
+    fw = dict(telemetry.totals) if hasattr(telemetry, "totals") else {
+        name: unwrap_u16(getattr(m, name) for m in telemetry)
+        for name in ("frames_ok", "crc_errors", "rejected", "seq_gaps", "overruns", "link_losses")}
     out = {
         "frames_tx": tx.frames, "frames_rx": rx.frames,
         "bytes_tx": tx.bytes, "bytes_rx": rx.bytes,

@@ -8,6 +8,7 @@ figure in a session summary and the same figure in a check report are computed a
 from __future__ import annotations
 
 import math
+from collections import Counter
 
 CYCLE_SERIES = ("step_cycles", "loop_cycles")
 CYCLE_STATS = ("median", "p99", "max")
@@ -22,6 +23,19 @@ def percentile(values, q: float) -> float:
     return float(vals[rank - 1])
 
 
+def counter_percentile(counts: Counter, q: float) -> float:
+    """Nearest-rank percentile (q in 0..100) of the values a Counter holds with their counts; nan if empty."""
+    n = sum(counts.values())
+    if n == 0:
+        return float("nan")
+    rank, seen = max(1, math.ceil(q / 100.0 * n)), 0
+    for value in sorted(counts):
+        seen += counts[value]
+        if seen >= rank:
+            return float(value)
+    return float(max(counts))
+
+
 def _get(item, name):
     """A field of a decoded message (dict) or of a live object, None if absent."""
     if isinstance(item, dict):
@@ -34,7 +48,10 @@ def timing_figures(steps, telemetry, cycle_hz: int = 0, rate_hz: float = 100.0) 
 
     ``steps``: objects or dicts with ``step_cycles`` (and, live, ``sent_ns``, ``reply_ns``,
     ``deadline_miss``); ``telemetry``: with ``loop_cycles`` and ``stack_high_water``. Figures a
-    recording cannot give (latency and jitter without send times) are None."""
+    recording cannot give (latency and jitter without send times) are None. A session's StepLog brings
+    its own figures over every step (it keeps only the last steps as records)."""
+    if hasattr(steps, "figures"):
+        return _with_telemetry(steps.figures(), telemetry, cycle_hz, rate_hz)
     cycles = [c for c in (_get(s, "step_cycles") for s in steps) if c is not None]
     loops = [c for c in (_get(m, "loop_cycles") for m in telemetry) if c]
     lat = [(_get(s, "reply_ns") - _get(s, "sent_ns")) / 1e6 for s in steps
@@ -61,6 +78,24 @@ def timing_figures(steps, telemetry, cycle_hz: int = 0, rate_hz: float = 100.0) 
         "stack_high_water_bytes": stack,
     })
     return out
+
+
+def _with_telemetry(out: dict, telemetry, cycle_hz: int, rate_hz: float) -> dict:
+    """A StepLog's figures completed with the telemetry's loop cycles and stack, in timing_figures' order."""
+    loops = telemetry.loop_cycles if hasattr(telemetry, "loop_cycles") else \
+        Counter(c for c in (_get(m, "loop_cycles") for m in telemetry) if c)
+    full = {"steps": out["steps"], "rate_hz": rate_hz, "step_cycles_min": out["step_cycles_min"],
+            "step_cycles_median": out["step_cycles_median"], "step_cycles_p99": out["step_cycles_p99"],
+            "step_cycles_max": out["step_cycles_max"],
+            "loop_cycles_median": counter_percentile(loops, 50) if loops else None,
+            "loop_cycles_p99": counter_percentile(loops, 99) if loops else None,
+            "loop_cycles_max": max(loops) if loops else None,
+            "cycle_hz": cycle_hz, "cycles_per_period": cycle_hz / rate_hz if cycle_hz else None}
+    full.update({k: out[k] for k in ("deadline_misses", "latency_ms_median", "latency_ms_p99", "latency_ms_max",
+                                     "period_jitter_ms")})
+    full["stack_high_water_bytes"] = getattr(telemetry, "stack_high_water", None) if hasattr(
+        telemetry, "stack_high_water") else max((_get(m, "stack_high_water") or 0 for m in telemetry), default=0)
+    return full
 
 
 def step_deltas(steps, base_steps, key: str = "step_cycles") -> dict:

@@ -11,6 +11,7 @@ and its error is far below the sensor quantization (see plant/README.md).
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Any, Optional, Sequence
 
@@ -26,6 +27,7 @@ from .uncertainty import VARIATIONS, UncertaintyConfig, UncertaintyModel
 CONTROLLERS = tuple(CONTROLLER_NAMES)   # h2, ah2: the dialect's HIL_CONTROLLER
 CHASSIS_HALF = (0.40, 0.194)      # half length, half width of the 0.80 m x 0.388 m chassis
 _TWO_PI = 2.0 * math.pi
+POSE_WINDOW = 4096        # true poses kept for pose_at: a telemetry answering a frame comes within a few periods
 
 
 @dataclass(frozen=True)
@@ -129,7 +131,7 @@ class World:
         x, y, th = self.trajectory.start_pose
         self._s = (x, y, th, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         self._k = 0
-        self._poses = [(x, y, th)]        # the true pose at each control instant k (pose_at)
+        self._poses = deque([(x, y, th)], maxlen=POSE_WINDOW)   # the true pose at the last instants k (pose_at)
         self._torque = (0.0, 0.0, 0.0, 0.0)
         self._params = self.uncertainty.true_params(0.0)
         self._coeffs = plant_coeffs(self._params)
@@ -308,8 +310,10 @@ class World:
 
     # ---- read-outs ---------------------------------------------------------------------------
     def pose_at(self, k: int) -> Optional[tuple]:
-        """The true pose (x, y, theta) at control instant k (time k dt), None if not simulated (yet)."""
-        return self._poses[k] if 0 <= k < len(self._poses) else None
+        """The true pose (x, y, theta) at control instant k (time k dt), None if not simulated (yet) or more than
+        POSE_WINDOW instants ago (a day-long session keeps a bounded log)."""
+        i = k - (self._k + 1 - len(self._poses))
+        return self._poses[i] if 0 <= i < len(self._poses) else None
 
     def truth(self) -> dict:
         """True state: t, pose, vel, true params (dict) and wheel rates (rad/s)."""

@@ -15,6 +15,7 @@ from ..timeout import Timeout
 from .config import STATUS_LINK_LOSS
 from .metadata import jsonable
 from .result import StepRecord
+from .steplog import StepLog
 from ..record.channels import PLANT_TRUTH
 from ..record.worker import RecordingWorker
 from ..record.writer import Recorder, plain_json
@@ -33,7 +34,7 @@ class ControlLoop:
         self.agreement = agreement
         self.recorder = recorder
         self.progress = progress
-        self.steps: list[StepRecord] = []
+        self.steps = StepLog()              # every step's figures, the last steps' records (bounded)
         self.t0_ns = 0
 
     def run(self, world, wall0: float) -> None:

@@ -12,6 +12,7 @@ from ..errors import LinkTimeout, SessionFailed
 from ..protocol import FirmwareIdentity, FrameDecoder
 from ..timeout import Timeout
 from .config import STATUS_LINK_LOSS
+from .steplog import TelemetryLog
 
 Log = Callable[[int, str], None]
 
@@ -28,7 +29,7 @@ class FirmwarePort:
         self.link = None
         self.identity: FirmwareIdentity | None = None
         self.boot_count: int | None = None
-        self.telemetry: list = []
+        self.telemetry = TelemetryLog()     # every HIL_TELEMETRY's figures, the last messages (bounded)
         self.heard_ns = -1                 # link time anything last came from the firmware
         self._pending: list = []           # decoded messages not consumed yet, with their link time
         self.on_decoded = None             # f(chunk, msgs) for each chunk taken in (the tap, sharing the decoding)

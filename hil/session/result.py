@@ -76,8 +76,8 @@ def build_result(cfg, *, world, port, steps, agreement, faults, telem_div: int, 
     link.update(telemetry_freshness(port.telemetry, world.time_s, len(steps), telem_div))
     if faults is not None:
         link.update(faults.figures())
-    answered = sum(s.answered for s in steps)
-    status = count_status(s.status for s in steps)
+    answered = steps.answered if hasattr(steps, "answered") else sum(s.answered for s in steps)
+    status = dict(steps.status) if hasattr(steps, "status") else count_status(s.status for s in steps)
     timing["status_steps"] = status
     verdict = judge(cfg.verdict, steps=len(steps), answered=answered,
                     misses=timing["deadline_misses"], rms_m=metrics.get("rms_position_error_m"),

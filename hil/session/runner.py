@@ -203,6 +203,10 @@ class Session:
                 from .pins import open_pin_world
 
                 world = open_pin_world(world, self.raw_link, self._writer(), faults=cfg.pin_faults)
+            from .estimate import EstimateFigures
+
+            self.port.telemetry.estimate = est = EstimateFigures(world)   # as the messages come: the world
+            self.port.telemetry.listener = est.add                        # keeps only its recent poses
             prepare(self.port, self.table, world.initial_pose(), self._writer())
             self.loop.run(world, wall0)
             self.worker.drain()                  # the twin's figures and the recording complete

@@ -15,10 +15,10 @@ from ..errors import ConfigError
 from plant.wire import HilStatus
 
 # The HIL_ACTUATOR status bits the verdict judges: a bit the firmware raises says the loop ran degraded.
-STATUS_BITS = {"sensor_fault": int(HilStatus.SENSOR_FAULT), "link_loss": int(HilStatus.LINK_LOSS),
-               "saturated": int(HilStatus.SATURATED), "duty_saturated": int(HilStatus.DUTY_SATURATED),
-               "boundary": int(HilStatus.BOUNDARY)}
-STATUS_LIMITS = {"sensor_fault": 0.0, "link_loss": None, "saturated": 0.5, "duty_saturated": 0.5, "boundary": 1.0}
+STATUS_BITS = dict(sensor_fault=int(HilStatus.SENSOR_FAULT), link_loss=int(HilStatus.LINK_LOSS),
+                   saturated=int(HilStatus.SATURATED), duty_saturated=int(HilStatus.DUTY_SATURATED),
+                   boundary=int(HilStatus.BOUNDARY))
+STATUS_LIMITS = dict(sensor_fault=0.0, link_loss=None, saturated=0.5, duty_saturated=0.5, boundary=1.0)
 
 
 def count_status(statuses) -> dict:

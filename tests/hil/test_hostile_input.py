@@ -378,3 +378,51 @@ def test_killing_the_resource_tracker_is_one_line_not_tracebacks(tmp_path):
     assert proc.returncode == 0, err
     assert "Traceback" not in err and "KeyError" not in err, err
     assert "resource tracker" in err and len(err.strip().splitlines()) == 1, err
+
+
+# ---- memory over a long session ----------------------------------------------------------------------
+
+def test_a_long_session_does_not_grow_the_rig():
+    """A 240 s emulated session (24,000 steps) on the host build, RSS sampled: after the first half (the
+    bounded logs full) the rig grows by far less than the ~560 B a step it grew before (a StepRecord, a pose
+    and a HIL_TELEMETRY kept per step: 6.7 MB over this half). Memory, not speed: load does not change it."""
+    from hil.bench.soak import run_soak
+
+    soak = run_soak("host", duration_s=240.0, every_s=5.0, warmup=0.5)
+    fig = soak.figures()
+    assert fig["samples"] >= 20
+    assert fig["slope_b_per_step"] < 100, fig
+    assert fig["rss_growth_after_warmup_mb"] < 2.0, fig
+    assert fig["fds_max"] - fig["fds_start"] <= 8, fig
+
+
+def test_the_step_and_telemetry_logs_are_bounded_and_count_every_step():
+    from hil.session.result import StepRecord
+    from hil.session.steplog import StepLog, TelemetryLog
+    from hil.timing import timing_figures
+
+    log = StepLog(window=100)
+    recs = [StepRecord(k, 10_000_000 * k, 10_000_000 * k + 1_000_000 + 1000 * (k % 7), 900 + k % 5, 1 | (128 * (k == 3)),
+                       k % 50 == 0, k % 10 != 0) for k in range(1000)]
+    for r in recs:
+        log.append(r)
+    assert len(log) == 1000 and len(list(log)) == 100 and list(log)[0].k == 900
+    assert log.answered == 900 and log.misses == 20 and log.status["sensor_fault"] == 1
+    full = timing_figures(recs, [])
+    mine = timing_figures(log, [])
+    for key in ("steps", "step_cycles_min", "step_cycles_median", "step_cycles_p99", "step_cycles_max",
+                "deadline_misses", "latency_ms_median", "latency_ms_p99", "latency_ms_max"):
+        assert mine[key] == pytest.approx(full[key], rel=5e-3), key
+    assert mine["period_jitter_ms"] == pytest.approx(full["period_jitter_ms"], abs=1e-9)
+    tel = TelemetryLog(window=4)
+
+    class Msg:
+        def __init__(self, i):
+            self.frames_ok, self.crc_errors, self.rejected = (i * 1000) % 65536, 0, 0
+            self.seq_gaps = self.overruns = self.link_losses = 0
+            self.loop_cycles, self.stack_high_water, self.time_us = 500 + i, 100 + i % 3, i
+
+    for i in range(200):
+        tel.append(Msg(i))
+    assert len(tel) == 200 and len(list(tel)) == 4 and tel.totals["frames_ok"] == 199_000
+    assert tel.stack_high_water == 102
