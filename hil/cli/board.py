@@ -159,6 +159,8 @@ def run_board(args) -> int:
 
     from ..board.image import check_image
 
+    if args.rfc2217 is not None and not 0 <= args.rfc2217 <= 65535:
+        raise ConfigError(f"--rfc2217 {args.rfc2217} is not a TCP port", "give 1 to 65535, or 0 for any free one")
     flash = Path(args.flash or DEFAULT_FLASH)
     check_image(flash)
     if args.load is not None:
@@ -175,8 +177,12 @@ def run_board(args) -> int:
     try:
         if args.rfc2217 is not None:
             lines = ("dtr", "rts") if args.reset_on_rts else ("dtr",)
-            front = Rfc2217Front(board.port, on_reset=lambda line: board.command("dtr"), tcp_port=args.rfc2217,
-                                 reset_lines=lines).start()
+            try:
+                front = Rfc2217Front(board.port, on_reset=lambda line: board.command("dtr"), tcp_port=args.rfc2217,
+                                     reset_lines=lines).start()
+            except OSError as exc:
+                raise ConfigError(f"--rfc2217 {args.rfc2217}: cannot listen on 127.0.0.1:{args.rfc2217} "
+                                  f"({exc.strerror or exc})", "choose another port, or 0 for any free one") from None
             board.status_path.with_suffix(".rfc2217").write_text(front.url + "\n")
         pace = "free-running" if args.free_run else "real time"
         print(f"virtual Arduino Mega 2560 on {board.port} ({pace}), flash image {flash}")

@@ -146,6 +146,9 @@ def run(args) -> int:
     for io, flag in (("serial", "--firmware"), ("pins", "--robot-firmware")):
         if any(r.io == io for r in runs) and not elfs[io].exists():
             raise ConfigError(f"firmware ELF {elfs[io]} not found", f"build it with 'make build' (or pass {flag})")
+    if args.out.exists() and not args.out.is_dir():
+        raise ConfigError(f"--out {args.out} is a file, not a folder", "give the folder the golden recordings go to "
+                          "(default recordings/golden)")
     written = []
     for r in runs:
         if args.duration:

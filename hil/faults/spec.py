@@ -140,6 +140,9 @@ def parse_specs(items) -> list[FaultSpec]:
     for item in items or ():
         if not isinstance(item, str):
             raise FaultSpecError(f"fault spec {item!r} is not text", "pass strings such as 'drop=0.01'")
+        if not item.replace(",", "").strip():
+            raise FaultSpecError(f"--fault {item!r} names no fault", "give one such as --fault drop=0.01 "
+                                 "('hil run --fault help' lists them), or leave --fault out")
         for part in item.split(","):
             if part.strip():
                 out.append(parse_one(part))

@@ -26,9 +26,11 @@ class ForwardTarget:
 
     @classmethod
     def parse(cls, text: str) -> "ForwardTarget":
-        """'udp:HOST:PORT' (also 'udpout:HOST:PORT', as mavutil writes it)."""
+        """'udp:HOST:PORT' (also 'udpout:HOST:PORT', as mavutil writes it; an IPv6 HOST in brackets)."""
         kind, _, rest = text.partition(":")
         host, _, port = rest.rpartition(":")
+        if host.startswith("[") and host.endswith("]"):     # udp:[::1]:14550, an IPv6 address in brackets
+            host = host[1:-1]
         if kind not in ("udp", "udpout") or not host or not port.isdigit() or not 0 < int(port) < 65536:
             raise ForwardError(f"--mavlink-forward {text!r} is not udp:HOST:PORT",
                                "e.g. --mavlink-forward udp:127.0.0.1:14550")

@@ -91,7 +91,8 @@ class LiveServer:
 
     @property
     def url(self) -> str:
-        return f"ws://{self.config.host}:{self.port}"
+        host = self.config.host
+        return f"ws://[{host}]:{self.port}" if ":" in host else f"ws://{host}:{self.port}"
 
     def wait_for_viewer(self) -> bool:
         """Block until a viewer subscribed or ``wait_for_viewer_s`` ran out; True if one did."""

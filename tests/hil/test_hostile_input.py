@@ -426,3 +426,103 @@ def test_the_step_and_telemetry_logs_are_bounded_and_count_every_step():
         tel.append(Msg(i))
     assert len(tel) == 200 and len(list(tel)) == 4 and tel.totals["frames_ok"] == 199_000
     assert tel.stack_high_water == 102
+
+
+# ---- smaller: one line with the fix and exit 2, not a raw exception or silent acceptance ---------------
+
+def test_golden_out_a_file_is_one_line(tmp_path, capsys):
+    f = tmp_path / "golden.txt"
+    f.write_text("mine\n")
+    assert main(["golden", "--out", str(f)]) == 2
+    one_line_error(capsys, "--out", "is a file")
+    assert f.read_text() == "mine\n"
+
+
+def test_foreign_parquet_for_report_and_resume_is_one_line(tmp_path, capsys):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    foreign = tmp_path / "other.parquet"
+    pq.write_table(pa.table({"x": [1, 2, 3]}), foreign)
+    before = digest(foreign)
+    assert main(["campaign", "report", str(foreign)]) == 2
+    one_line_error(capsys, "not a campaign results table", "run_id")
+    assert main(["campaign", "run", "--out", str(foreign), "--resume", *GRID]) == 2
+    one_line_error(capsys, "not a campaign results table")
+    assert digest(foreign) == before
+
+
+def test_report_on_a_fifo_or_a_folder_says_what_it_is(tmp_path, capsys):
+    fifo = tmp_path / "r.parquet"
+    os.mkfifo(fifo)
+    assert main(["campaign", "report", str(fifo)]) == 2
+    one_line_error(capsys, "FIFO")
+    assert main(["campaign", "report", str(tmp_path)]) == 2
+    one_line_error(capsys, "is a folder")
+
+
+def test_report_metric_that_is_no_column_is_refused(results, capsys):
+    capsys.readouterr()
+    assert main(["campaign", "report", str(results), "--metric", "nope"]) == 2
+    one_line_error(capsys, "--metric 'nope'", "rms_position_error_m")
+    assert main(["campaign", "report", str(results), "--metric", "rms_position_error_m"]) == 0
+
+
+@pytest.mark.parametrize("until", ["-1", "nan", "0", "inf"])
+def test_replay_until_must_be_a_positive_time(until, serial_and_pins_recordings, capsys):
+    serial, _ = serial_and_pins_recordings
+    capsys.readouterr()
+    assert main(["replay", str(serial), "--target", "reference", "--until", until]) == 2
+    one_line_error(capsys, "--until")
+
+
+@pytest.mark.parametrize("spec", ["", " ", ","])
+def test_an_empty_fault_is_refused(spec, capsys):
+    assert main(["run", "--target", "host", "--duration", "0.5", "--fault", spec, "--quiet"]) == 2
+    one_line_error(capsys, "--fault", "names no fault")
+
+
+def test_board_virtual_rfc2217_on_a_busy_port_is_one_line(tmp_path):
+    import socket
+
+    busy = socket.create_server(("127.0.0.1", 0))
+    port = busy.getsockname()[1]
+    try:
+        done = hil("board", "virtual", "--flash", tmp_path / "f.img", "--rfc2217", port, "--free-run", timeout=120)
+    finally:
+        busy.close()
+    assert done.returncode == 2, done.stderr
+    assert "Traceback" not in done.stderr and f"cannot listen on 127.0.0.1:{port}" in done.stderr
+    assert "choose another port" in done.stderr
+    assert hil("board", "virtual", "--rfc2217", "-1", timeout=60).returncode == 2
+
+
+def test_mavlink_forward_to_an_ipv6_address_in_brackets_reaches_it():
+    import socket
+
+    from hil.live.forward import ForwardTarget, MavlinkForwarder
+
+    rx = socket.socket(socket.AF_INET6, socket.SOCK_DGRAM)
+    rx.bind(("::1", 0))
+    rx.settimeout(30)
+    try:
+        target = ForwardTarget.parse(f"udp:[::1]:{rx.getsockname()[1]}")
+        assert target.host == "::1"
+        fwd = MavlinkForwarder(target)
+        fwd.send(b"\xfd hello")
+        assert rx.recvfrom(100)[0] == b"\xfd hello"
+    finally:
+        rx.close()
+
+
+def test_live_view_on_ipv6_prints_a_url_a_browser_takes():
+    from hil.live.server import LiveConfig, LiveServer
+
+    try:
+        server = LiveServer(LiveConfig(host="::1", port=0))
+    except Exception as exc:      # noqa: BLE001 - no IPv6 loopback here: say so, do not pass silently
+        pytest.fail(f"cannot listen on ::1: {exc}")
+    try:
+        assert server.url == f"ws://[::1]:{server.port}"
+    finally:
+        server.close()
