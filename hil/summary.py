@@ -27,8 +27,9 @@ def link_figures(tx, rx, telemetry, duration_s: float, baud: int, sim: bool) -> 
     """Bytes per second and utilisation each way, frames and errors on each side."""
     bits = 11 if sim else 10      # simavr always adds a parity bit to the UART frame
     dur = duration_s if duration_s >= MIN_RATE_S else None   # no rate over less than a millisecond: null
-    fw = {name: unwrap_u16(getattr(m, name) for m in telemetry)
-          for name in ("frames_ok", "crc_errors", "rejected", "seq_gaps", "overruns", "link_losses")}
+    fw = dict(telemetry.totals) if hasattr(telemetry, "totals") else {
+        name: unwrap_u16(getattr(m, name) for m in telemetry)
+        for name in ("frames_ok", "crc_errors", "rejected", "seq_gaps", "overruns", "link_losses")}
     out = {
         "frames_tx": tx.frames, "frames_rx": rx.frames,
         "bytes_tx": tx.bytes, "bytes_rx": rx.bytes,
@@ -46,16 +47,18 @@ def link_figures(tx, rx, telemetry, duration_s: float, baud: int, sim: bool) -> 
     return out
 
 
-def telemetry_freshness(telemetry, end_s: float, steps: int, telem_div: int) -> dict:
+def telemetry_freshness(telemetry, end_s: float, steps: int, telem_div: int, before: int = 0) -> dict:
     """How current the firmware's own counters (fw_*, stack) are: they are the last HIL_TELEMETRY received.
 
     ``fw_counters_time_s``: the sensor-frame time that telemetry answered (None when none came);
-    ``fw_counters_age_s``: how long before the end of the session; received against expected.
+    ``fw_counters_age_s``: how long before the end of the session; received against expected (the first
+    ``before`` messages, which came before the control loop, not counted).
     """
-    last = telemetry[-1] if telemetry else None
+    received = max(0, len(telemetry) - before)
+    last = telemetry[-1] if received else None
     at = last.time_us / 1e6 if last is not None else None
     return {"fw_counters_time_s": at, "fw_counters_age_s": (end_s - at) if at is not None else None,
-            "fw_telemetry_received": len(telemetry), "fw_telemetry_expected": steps // max(1, telem_div)}
+            "fw_telemetry_received": received, "fw_telemetry_expected": steps // max(1, telem_div)}
 
 
 

@@ -4,6 +4,7 @@ host and float64-reference targets (``sim`` has its own module, ``run`` picks on
 from __future__ import annotations
 
 import hashlib
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -13,7 +14,7 @@ from ..protocol import FrameDecoder
 from plant.wire import HilStatus
 from ..params import DEFAULT_BAUD, F_CPU_HZ
 from .scene import replay_scene
-from .pins import BOARD_RANGES_NEW, board_frame
+from .pins import BOARD_RANGES_NEW, board_frame, check_board
 
 TARGETS = ("sim", "host", "reference")
 TX_TOPIC = "/link/tx"
@@ -66,6 +67,9 @@ class ReplayConfig:
         """Reject unknown targets and missing builds with a message that says what to do."""
         if self.target not in TARGETS:
             raise ReplayError(f"unknown replay target '{self.target}'", "choose sim, host or reference")
+        if self.until_s is not None and not (math.isfinite(self.until_s) and self.until_s > 0):
+            raise ReplayError(f"--until {self.until_s!r} is not a positive number of seconds",
+                              "give the frame time to stop at, e.g. --until 2.5")
         if self.target == "sim" and self.elf is not None and not Path(self.elf).exists():
             raise ReplayError(f"firmware ELF {self.elf} not found", "build it with 'make build' or give --firmware")
         if self.target == "host" and self.host_binary is not None and not Path(self.host_binary).exists():
@@ -92,6 +96,7 @@ class ReplayResult:
     wall_s: float = 0.0
     notes: list[str] = field(default_factory=list)
     match: dict = field(default_factory=dict)   # sim/host: the replies against the source's (hil.replay_match)
+    source_io: str = "serial"             # how the source session fed its sensors: serial (frames) or pins
 
 
 @dataclass(frozen=True)
@@ -213,6 +218,8 @@ def _count_rx(msgs, result: ReplayResult) -> None:
     replies = getattr(result, "replies", None)      # (frame_seq, torques) for the match report
     for m in msgs:
         kind = m.get_type()
+        if kind == "HIL_FIRMWARE_INFO":
+            check_board(m, result)
         if kind == "HIL_ACTUATOR" and not m.status & STATUS_LINK_LOSS:
             result.actuators += 1
             if replies is not None:

@@ -37,6 +37,7 @@ def replay(cfg: ReplayConfig, recording=None) -> ReplayResult:
     result = ReplayResult(source=str(cfg.source), target=cfg.target, out=str(cfg.out) if cfg.out else None,
                           source_truncated=rec.truncated)
     result.replies = []            # not a field: the replies themselves stay out of --json
+    result.source_io = rec.metadata.get("hil.session", {}).get("io") or "serial"
     if rec.truncated:
         result.notes.append(f"source is truncated ({rec.damage}); replaying its {len(records)} complete tx records")
     if cfg.target == "sim":

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..summary import link_figures, telemetry_freshness, timing_figures
 from .estimate import estimate_figures
-from .verdict import judge
+from .verdict import count_status, judge
 
 
 @dataclass
@@ -86,15 +86,17 @@ def build_result(cfg, *, world, port, steps, agreement, faults, telem_div: int, 
                         sim_s if not cfg.is_realtime else wall_s, cfg.baud, sim=cfg.kind == "sim")
     timing = timing_figures(steps, port.telemetry, port.identity.cycle_hz if port.identity else 0, cfg.rate_hz)
     timing["rtf"] = sim_s / wall_s if wall_s > 0 else 0.0
-    link.update(telemetry_freshness(port.telemetry[port.loop_telemetry_from:], world.time_s, len(steps), telem_div))
+    link.update(telemetry_freshness(port.telemetry, world.time_s, len(steps), telem_div, before=port.loop_telemetry_from))
     if faults is not None:
         link.update(faults.figures())
-    answered = sum(s.answered for s in steps)
+    answered = steps.answered if hasattr(steps, "answered") else sum(s.answered for s in steps)
+    status = dict(steps.status) if hasattr(steps, "status") else count_status(s.status for s in steps)
+    timing["status_steps"] = status
     verdict = judge(cfg.verdict, steps=len(steps), answered=answered,
                     misses=timing["deadline_misses"], rms_m=metrics.get("rms_position_error_m"),
                     max_m=metrics.get("max_position_error_m"), realtime=cfg.is_realtime,
                     board=ident.get("board"), step_cycles_max=timing.get("step_cycles_max"),
-                    cycles_per_period=timing.get("cycles_per_period"),
+                    cycles_per_period=timing.get("cycles_per_period"), status_counts=status,
                     nonfinite=nonfinite_torques(steps, agreement))
     timing["replies"] = answered
     record = str(cfg.record) if cfg.record else None
