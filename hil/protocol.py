@@ -3,6 +3,8 @@
 Thin over the mavgen-generated dialect: it packs the plant's sensor frames,
 and parses the firmware's byte stream while counting what the link did wrong
 (bad CRC, other rejects, sequence gaps), the same counters the firmware keeps.
+The loop's hot messages go through precompiled layouts (``hil.fastcodec``, derived from
+the same generated module); everything else, and anything unusual, through pymavlink.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from . import dialect
+from .fastcodec import HotCodec
 
 RIG_SYSTEM_ID = 255
 RIG_COMPONENT_ID = 190
@@ -29,13 +32,21 @@ class LinkCounters:
     duplicates: int = 0
 
 
-class FrameEncoder:
-    """Packs rig-to-firmware messages; keeps the MAVLink sequence number."""
+def hot_codec(fast: bool) -> HotCodec | None:
+    """The precompiled codec of the loop's hot messages, or None (``fast=False``: pymavlink for all)."""
+    return HotCodec(dialect.load()) if fast else None
 
-    def __init__(self) -> None:
+
+class FrameEncoder:
+    """Packs rig-to-firmware messages; keeps the MAVLink sequence number.
+
+    ``fast``: HIL_SENSOR_FRAME and HIL_RANGES through the precompiled layouts (same bytes as pymavlink's)."""
+
+    def __init__(self, fast: bool = True) -> None:
         self.mod = dialect.load()
         self.mav = dialect.codec(RIG_SYSTEM_ID, RIG_COMPONENT_ID)
         self.counters = LinkCounters()
+        self.hot = hot_codec(fast)
 
     @property
     def next_seq(self) -> int:
@@ -44,6 +55,17 @@ class FrameEncoder:
     def _pack(self, msg):
         data = msg.pack(self.mav)
         self.mav.seq = (self.mav.seq + 1) % 256   # pymavlink only advances it in send()
+        self.counters.frames += 1
+        self.counters.bytes += len(data)
+        return msg, data
+
+    def _pack_hot(self, name: str, cls, fields: tuple):
+        """A hot message: the precompiled layout when it applies (unsigned), else pymavlink's pack."""
+        mav = self.mav
+        if self.hot is None or mav.signing.sign_outgoing:
+            return self._pack(cls(*fields))
+        msg, data = self.hot.pack(name, fields, mav.seq, mav.srcSystem, mav.srcComponent)
+        mav.seq = (mav.seq + 1) % 256
         self.counters.frames += 1
         self.counters.bytes += len(data)
         return msg, data
@@ -63,11 +85,11 @@ class FrameEncoder:
         return self._pack(self.mod.MAVLink_hil_reset_message([float(v) for v in pose], 0))
 
     def ranges(self, time_us: int, range_mm):
-        return self._pack(self.mod.MAVLink_hil_ranges_message(int(time_us) & 0xFFFFFFFF,
-                                                               [int(v) for v in range_mm]))
+        return self._pack_hot("HIL_RANGES", self.mod.MAVLink_hil_ranges_message,
+                              (int(time_us) & 0xFFFFFFFF, [int(v) for v in range_mm]))
 
     def sensor_frame(self, frame: dict):
-        return self._pack(self.mod.MAVLink_hil_sensor_frame_message(
+        return self._pack_hot("HIL_SENSOR_FRAME", self.mod.MAVLink_hil_sensor_frame_message, (
             int(frame["time_us"]) & 0xFFFFFFFF,
             [float(v) for v in frame["desired_pos"]], [float(v) for v in frame["desired_vel"]],
             [float(v) for v in frame["desired_acc"]], [int(v) for v in frame["enc"]],
@@ -76,19 +98,48 @@ class FrameEncoder:
 
 
 class FrameDecoder:
-    """Parses a byte stream into dialect messages, counting CRC errors and gaps."""
+    """Parses a byte stream into dialect messages, counting CRC errors and gaps.
 
-    def __init__(self) -> None:
+    ``fast``: whole unsigned hot frames with a good CRC are parsed by the precompiled layouts while
+    pymavlink holds nothing back; every other frame, partial frame or stray byte goes to pymavlink,
+    cut at the same frame boundaries pymavlink itself would use, so the messages are the same."""
+
+    def __init__(self, fast: bool = True) -> None:
         self.mav = dialect.codec(RIG_SYSTEM_ID, RIG_COMPONENT_ID)
         self._unknown = dialect.load().MAVLink_unknown
         self.counters = LinkCounters()
         self._last_seq: int | None = None
+        self.hot = hot_codec(fast)
 
     def feed(self, data: bytes) -> list:
         """Messages completed by ``data`` (bad frames are counted, not returned)."""
         self.counters.bytes += len(data)
-        out = []
-        for msg in self.mav.parse_buffer(data) or ():
+        out: list = []
+        hot, mav = self.hot, self.mav
+        if hot is None or mav.signing.secret_key is not None:
+            self._take(mav.parse_buffer(data), out)
+            return out
+        pos, end = 0, len(data)
+        while pos < end:
+            if mav.buf_len() or data[pos] != 0xFD:
+                self._take(mav.parse_buffer(data[pos:]), out)
+                break
+            n = hot.frame_length(data, pos)
+            if not n or pos + n > end:                       # not all in yet: pymavlink keeps it
+                self._take(mav.parse_buffer(data[pos:]), out)
+                break
+            frame = bytes(data[pos:pos + n])
+            msg = hot.parse(frame)
+            if msg is None:
+                self._take(mav.parse_buffer(frame), out)
+            else:
+                self._take((msg,), out)
+            pos += n
+        return out
+
+    def _take(self, msgs, out: list) -> None:
+        """Count ``msgs`` into the link counters; the good ones are appended to ``out``."""
+        for msg in msgs or ():
             if msg.get_type() == "BAD_DATA":
                 reason = getattr(msg, "reason", "")
                 if "CRC" in reason.upper():
@@ -108,7 +159,6 @@ class FrameDecoder:
             self._last_seq = seq
             self.counters.frames += 1
             out.append(msg)
-        return out
 
     def resync(self) -> None:
         """Forget the sequence (after a firmware reset the numbering restarts)."""

@@ -13,7 +13,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 RANK = {"plant": 0, "hil": 1, "hil.errors": 1, "hil.paths": 1, "hil.params": 1, "hil.timeout": 1, "hil.elf": 1,
-        "hil.dialect": 1, "hil.protocol": 1, "hil.signing": 1, "hil.timing": 1, "hil.summary": 1,
+        "hil.dialect": 1, "hil.fastcodec": 1, "hil.protocol": 1, "hil.signing": 1, "hil.timing": 1, "hil.summary": 1,
         "hil.progress": 1, "hil.link": 2, "hil.record": 2, "hil.board": 2, "hil.faults": 3, "hil.replay": 4,
         "hil.replay_sim": 4, "hil.replay_pins": 4, "hil.plots": 4, "hil.live": 4, "hil.session": 5, "hil.check": 6, "hil.campaign": 6,
         "hil.pytest_plugin": 6, "hil.bench": 7, "hil.cli": 8, "hil.__main__": 8}
