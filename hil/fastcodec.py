@@ -43,6 +43,17 @@ class Layout:
     payload: struct.Struct                # wire (sorted) order, as the generated unpacker
     pack_fields: Callable                 # (constructor-order field values) -> full-length payload bytes
     unpack_fields: Callable               # (payload tuple) -> constructor-order field values
+    names: tuple                          # constructor-order field names
+    template: dict                        # the attributes the class's __init__ sets besides the fields
+
+    def message(self, fields, header, payload, msgbuf, crc):
+        """A message object with the attributes the generated ``__init__`` and pymavlink's pack/decode set."""
+        msg = object.__new__(self.cls)
+        d = msg.__dict__
+        d.update(self.template)
+        d.update(zip(self.names, fields))
+        d["_header"], d["_payload"], d["_msgbuf"], d["_crc"] = header, payload, msgbuf, crc
+        return msg
 
 
 def _wire_fields(cls) -> list[tuple[str, str, int]]:
@@ -92,7 +103,14 @@ def derive(cls) -> Layout:
     src = (f"def pack_fields(f):\n    return _pack({', '.join(pack_args)})\n"
            f"def unpack_fields(t):\n    return ({', '.join(slots[n] for n in cls.fieldnames)},)\n")
     exec(compile(src, f"<layout {cls.msgname}>", "exec"), scope)   # generated from the tables above only
-    return Layout(cls, int(cls.id), bytes([cls.crc_extra]), payload, scope["pack_fields"], scope["unpack_fields"])
+    unpack = scope["unpack_fields"]
+    proto = cls(*unpack(payload.unpack(bytes(payload.size))))       # what __init__ sets, once
+    per_message = set(cls.fieldnames) | {"_header", "_payload", "_msgbuf", "_crc"}
+    template = {k: v for k, v in proto.__dict__.items() if k not in per_message}
+    if any(isinstance(v, (list, dict, set, bytearray)) for k, v in template.items() if k != "_fieldnames"):
+        raise LayoutError(f"{cls.msgname}: __init__ sets a mutable attribute a template cannot share")
+    return Layout(cls, int(cls.id), bytes([cls.crc_extra]), payload, scope["pack_fields"], unpack,
+                  tuple(cls.fieldnames), template)
 
 
 class HotCodec:
@@ -126,12 +144,8 @@ class HotCodec:
         head = HEADER.pack(MAGIC_V2, plen, 0, 0, seq, sysid, compid, mid & 0xFFFF, mid >> 16)
         crc = self.crc(head[1:] + body, lay.crc_extra)
         frame = head + body + CRC.pack(crc)
-        msg = lay.cls(*fields)
-        msg._payload = body
-        msg._header = self._header_cls(mid, 0, 0, plen, seq, sysid, compid)
-        msg._msgbuf = bytearray(frame)
-        msg._crc = crc
-        return msg, frame
+        header = self._header_cls(mid, 0, 0, plen, seq, sysid, compid)
+        return lay.message(fields, header, body, bytearray(frame), crc), frame
 
     def frame_length(self, data, pos: int) -> int:
         """Length of the MAVLink 2 frame starting at ``pos`` (0 when the header is not all in yet)."""
@@ -156,11 +170,7 @@ class HotCodec:
         size = lay.payload.size
         if mlen < size:
             body = body + bytes(size - mlen)
-        msg = lay.cls(*lay.unpack_fields(lay.payload.unpack_from(body)))
         buf = bytearray(frame)
-        msg._signed = False
-        msg._msgbuf = buf
-        msg._payload = buf[6:-2]            # as pymavlink's decode sets it (its MAVLink 1 offset)
-        msg._crc = crc
-        msg._header = self._header_cls(mid, 0, compat, mlen, seq, sysid, compid)
-        return msg
+        header = self._header_cls(mid, 0, compat, mlen, seq, sysid, compid)
+        # _payload as pymavlink's decode sets it (from its MAVLink 1 offset)
+        return lay.message(lay.unpack_fields(lay.payload.unpack_from(body)), header, buf[6:-2], buf, crc)

@@ -51,6 +51,9 @@ def same_value(a, b) -> bool:
 
 def assert_same_message(fast, slow) -> None:
     assert type(fast) is type(slow)
+    assert fast.__dict__.keys() == slow.__dict__.keys()
+    for name in set(slow.__dict__) - set(slow._fieldnames) - {"_header", "_payload", "_msgbuf", "_crc"}:
+        assert getattr(fast, name) == getattr(slow, name), name
     for name in slow._fieldnames:
         assert same_value(getattr(fast, name), getattr(slow, name)), name
     hf, hs = fast._header, slow._header
@@ -72,8 +75,11 @@ def pymavlink_pack(name, fields, seq, sysid, compid) -> bytes:
 def test_pack_is_byte_identical(msg, seq, sysid, compid):
     name, fields = msg
     fast_msg, fast = CODEC.pack(name, fields, seq, sysid, compid)
-    assert fast == pymavlink_pack(name, fields, seq, sysid, compid)
-    assert fast_msg.get_seq() == seq and bytes(fast_msg.get_msgbuf()) == fast
+    slow_msg = CLASSES[name](*fields)
+    mav = MOD.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+    mav.seq = seq
+    assert fast == slow_msg.pack(mav)
+    assert_same_message(fast_msg, slow_msg)          # the object pack returns, as pymavlink's after its pack
 
 
 @SETTINGS
