@@ -25,7 +25,7 @@ RANK = {"plant": 0, "plant.reference": 0, "hil": 1, "hil.progress": 1, "hil.link
         "hil.board": 2, "hil.faults": 3, "hil.replay": 4, "hil.plots": 4, "hil.live": 4, "hil.session": 5, "hil.farm": 5,
         "hil.check": 6, "hil.campaign": 6, "hil.pytest_plugin": 6, "hil.bench": 7, "hil.cli": 8, "hil.__main__": 8,
         "tools": 9}
-HIL_BASE = ("errors", "paths", "params", "timeout", "elf", "dialect", "protocol", "signing", "timing", "summary", "settings")
+HIL_BASE = ("errors", "paths", "params", "timeout", "elf", "dialect", "protocol", "signing", "timing", "summary", "settings", "fastcodec")
 THIRD_PARTY = ("numpy", "scipy", "numba", "matplotlib", "labgrid", "grpc", "serial")
 CONNECTORS = {"and", "or", "the", "its", "it", "of", "in", ""}
 # a board may include the headers of the boards it is built on (the robot board is the AVR board plus drivers)
