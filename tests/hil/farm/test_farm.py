@@ -6,6 +6,7 @@ break a place on purpose (an unplugged board, a killed exporter) and then stop t
 from __future__ import annotations
 
 import json
+from pathlib import Path
 import signal
 import socket
 import subprocess
@@ -15,7 +16,33 @@ import time
 import pyarrow.parquet as pq
 import pytest
 
-from helpers.farm import HIL, RELAXED, ROOT, SESSION, alive, descendants
+from helpers.farm import HEX, HIL, RELAXED, ROOT, SESSION, RunningFarm, alive, descendants, kill_leftovers
+
+# the farms these tests share (module scope; not a conftest.py: a second module named conftest would
+# shadow tests/conftest.py for the modules that import from it)
+
+
+@pytest.fixture(scope="module")
+def hex_file() -> Path:
+    if not HEX.exists():
+        pytest.fail(f"{HEX.relative_to(ROOT)} is missing: run 'make build' (make test does it)")
+    return HEX
+
+
+@pytest.fixture(scope="module")
+def farm(hex_file):
+    """`hil farm up --virtual 2 --load HEX`: places mega-0 and mega-1 running the firmware."""
+    running = RunningFarm("--virtual", "2", "--load", str(hex_file))
+    yield running
+    kill_leftovers(running)
+
+
+@pytest.fixture(scope="module")
+def bare_farm(hex_file):
+    """`hil farm up --virtual 1 --prefix bench`: one erased board (place bench-0), for a flash."""
+    running = RunningFarm("--virtual", "1", "--prefix", "bench")
+    yield running
+    kill_leftovers(running)
 
 pytestmark = pytest.mark.farm
 pytest_plugins = ["pytester"]
