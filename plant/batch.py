@@ -103,7 +103,7 @@ def run_single(cfg: WorldConfig, controller_params: ControllerParams) -> SimResu
     metrics["wall_s"] = time.perf_counter() - wall0
     return SimResult(cfg, metrics, np.array([k * dt for k in range(n)], dtype=float), pose.copy(), ref.copy(),
                      est.copy(), rec[:, K.R_TORQUE:K.R_TORQUE + 4].copy(), lam.copy(), true_lam, err,
-                     rec[:, K.R_STATUS].astype(np.uint8))
+                     rec[:, K.R_BITS].astype(np.uint8))
 
 
 def warm_kernel() -> float:

@@ -42,7 +42,7 @@ N_S = N_S_ARENA          # S_C..S_C+7: the plant coefficients in force (Mt, ml, 
                          # S_ECOS, S_ESIN: cos and sin of the estimator's heading after its last update
 
 # ---- columns of the per-step record R[i, k] (what plant.sim.run_closed_loop records of step k) ------------
-R_POSE, R_EST, R_TORQUE, R_LAM, R_STATUS = 0, 3, 6, 10, 13      # true pose before the period, estimate after
+R_POSE, R_EST, R_TORQUE, R_LAM, R_BITS = 0, 3, 6, 10, 13      # true pose before the period, estimate after
 N_R = 14                                                        # the step, the pipeline's torques, lambda_hat
 
 
@@ -229,7 +229,7 @@ def _step(P, S, I, i, k, ref, time_us, dtk, noadapt, e, ping, er, dt, n_sub, R, 
             R[i, k, R_EST + j] = S[i, S_EP + j]
             R[i, k, R_LAM + j] = S[i, S_LAM + j]
         R[i, k, R_TORQUE], R[i, k, R_TORQUE + 1], R[i, k, R_TORQUE + 2], R[i, k, R_TORQUE + 3] = T0, T1, T2, T3
-        R[i, k, R_STATUS] = status
+        R[i, k, R_BITS] = status
     # ---- World.advance ----
     lim = P[i, P_TLIM]
     T0, T1, T2, T3 = _clip(T0, lim), _clip(T1, lim), _clip(T2, lim), _clip(T3, lim)

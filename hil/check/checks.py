@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field
 
+from ..params import F_CPU_HZ
 from .tolerances import GROWTH_SIGNALS, SIGNALS, Tolerances
 
 # the figures held to the baseline: a slowdown of any of them past [timing] vs_baseline_pct fails
@@ -340,7 +341,7 @@ def measured_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[Check
         items.append(CheckItem("timing.measured", "timing", not m.get("sim"), None, None,
                                f"no measured timing: {m.get('why') or 'not a simavr run'}", skipped=not m.get("sim")))
         return items
-    per = fig["timing"].get("cycles_per_period") or (16e6 / fig["timing"]["rate_hz"])
+    per = fig["timing"].get("cycles_per_period") or (F_CPU_HZ / fig["timing"]["rate_hz"])
     worst_awake = max((k["max"] for k in m["awake"].values() if k["max"] is not None), default=None)
     _le(items, "budget.awake_cycles_max", "budget", worst_awake, per,
         "measured: the busiest period's awake cycles (bridge count) against the period's cycles")

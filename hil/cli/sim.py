@@ -52,6 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-noise", action="store_true", help="turn all sensor noise off")
     parser.add_argument("--json", action="store_true", help="print metrics as JSON")
     parser.add_argument("--plot", metavar="DIR", default=None, help="write the comparison figures (PNG) to DIR")
+    parser.add_argument("--overwrite", action="store_true", help="with --plot: replace figures already in DIR")
     parser.add_argument("--table", action="store_true",
                         help="print the profile's results table (markdown): every scenario, H2 and AH2, uncertainty "
                              "0 and 20 %%, whole trajectories (other run options are ignored but --seed, --robot-toml, --duration)")
@@ -88,6 +89,15 @@ def run(args: argparse.Namespace) -> int:
     except PlantError as exc:
         print(f"hil sim: error: {exc}", file=sys.stderr)
         return 2
+    if args.plot:            # every figure through the output rule, refused before anything runs
+        from plant.plots import FIGURES
+
+        from ..record.output import OutputError, check_output
+        folder = Path(args.plot)
+        if folder.exists() and not folder.is_dir():
+            raise OutputError(f"--plot {folder} is a file, not a folder", "give a folder for the figures (made when missing)")
+        for name in FIGURES:
+            check_output(folder / name, args.overwrite, what="figure")
     if args.table:
         if args.jobs < 1:
             print(f"hil sim: error: --jobs {args.jobs} must be >= 1", file=sys.stderr)
@@ -141,7 +151,10 @@ def run(args: argparse.Namespace) -> int:
                                              for r in results.values()))
     if args.plot:
         from plant.plots import plot_comparison
-        paths = plot_comparison({k.upper(): r for k, r in results.items()}, Path(args.plot))
+
+        from ..record.output import write_output
+        paths = plot_comparison({k.upper(): r for k, r in results.items()}, Path(args.plot),
+                                write=lambda path, png: write_output(path, png, args.overwrite, what="figure"))
         if not args.json:
             print("figures: " + ", ".join(str(p) for p in paths))
     return 0

@@ -21,6 +21,7 @@ from pathlib import Path
 
 from ..board import VirtualBoard, VirtualBoardConfig, write_image
 from ..errors import ConfigError
+from ..params import DEFAULT_BAUD
 from .client import FarmClient, FarmError
 
 START_TIMEOUT_S = 30.0
@@ -38,7 +39,7 @@ class FarmConfig:
     free_run: bool = False
     prefix: str = "mega"                  # places PREFIX-0 .. PREFIX-(N-1)
     state_dir: Path | None = None         # default: a temporary folder, removed at the end
-    baud: int = 500000                    # the exported ports' initial speed (clients set their own)
+    baud: int = DEFAULT_BAUD              # the exported ports' initial speed (clients set their own)
 
 
 def _tool(name: str) -> str:

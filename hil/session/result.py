@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from ..summary import link_figures, telemetry_freshness, timing_figures
@@ -92,7 +92,12 @@ def build_result(cfg, *, world, port, steps, agreement, faults, telem_div: int, 
     answered = steps.answered if hasattr(steps, "answered") else sum(s.answered for s in steps)
     status = dict(steps.status) if hasattr(steps, "status") else count_status(s.status for s in steps)
     timing["status_steps"] = status
-    verdict = judge(cfg.verdict, steps=len(steps), answered=answered,
+    criteria = cfg.verdict
+    if cfg.profile == "robot" and "motor" in cfg.ideal_switches:
+        # --ideal motor: the plant is a torque source, the firmware's duties drive nothing, so their
+        # saturation is reported (the count is in the verdict's line) but not judged
+        criteria = replace(criteria, max_status_fraction={**criteria.max_status_fraction, "duty_saturated": 1.0})
+    verdict = judge(criteria, steps=len(steps), answered=answered,
                     misses=timing["deadline_misses"], rms_m=metrics.get("rms_position_error_m"),
                     max_m=metrics.get("max_position_error_m"), realtime=cfg.is_realtime,
                     board=ident.get("board"), step_cycles_max=timing.get("step_cycles_max"),

@@ -253,7 +253,7 @@ def test_a_fifo_as_the_spec_is_refused_not_waited_on(tmp_path):
     (["--seeds", "0..150000", "--uncertainty", "0,0.1"], ["600,004 runs", "split"]),
     (["--batch", "-1"], ["--batch -1", "at least 1"]),
     (["--batch", "0"], ["--batch 0"]),
-    (["--rate", "0"], ["rate_hz 0", "out of range"]),
+    (["--rate", "0"], ["--rate", "0 must be positive"]),     # hil.settings' argument group: argparse refuses it
     (["--checkpoint", "nan"], ["--checkpoint nan"]),
     (["--dask", "nonsense"], ["--dask 'nonsense'", "tcp://"]),
     (["--dask-timeout", "-1"], ["--dask-timeout -1"]),
@@ -261,7 +261,11 @@ def test_a_fifo_as_the_spec_is_refused_not_waited_on(tmp_path):
 ])
 def test_campaign_options_that_cannot_run_are_refused_at_once(args, words, tmp_path, capsys):
     out = tmp_path / "r.parquet"
-    assert main(["campaign", "run", "--out", str(out), "--quiet", *args]) == 2
+    try:
+        rc = main(["campaign", "run", "--out", str(out), "--quiet", *args])
+    except SystemExit as exc:         # refused by the argument parser (one line, exit 2), as the command line does
+        rc = exc.code
+    assert rc == 2
     one_line_error(capsys, *words)
     assert not out.exists()
 
@@ -358,7 +362,7 @@ def test_no_process_outlives_a_campaign_whose_driver_is_killed(tmp_path):
         assert len(kids) >= 3                      # two workers and the resource tracker
     finally:
         proc.kill()
-        proc.communicate()
+        proc.communicate(timeout=60)
     _wait_for(lambda: not _alive(kids), f"the campaign's processes to end ({_alive(kids)} left)", 120)
 
 
@@ -374,7 +378,7 @@ def test_killing_the_resource_tracker_is_one_line_not_tracebacks(tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
-            proc.communicate()
+            proc.communicate(timeout=60)
     assert proc.returncode == 0, err
     assert "Traceback" not in err and "KeyError" not in err, err
     assert "resource tracker" in err and len(err.strip().splitlines()) == 1, err
@@ -526,3 +530,27 @@ def test_live_view_on_ipv6_prints_a_url_a_browser_takes():
         assert server.url == f"ws://[::1]:{server.port}"
     finally:
         server.close()
+
+
+def test_hil_sim_plot_goes_through_the_output_rule(tmp_path, capsys):
+    """`hil sim --plot DIR` never replaces a figure unasked, refuses a file as DIR before running, and writes
+    every figure whole (issue 26: every file a command writes goes through the output module)."""
+    figs = tmp_path / "figs"
+    args = ["sim", "--profile", "paper", "--scenario", "rect", "--duration", "1", "--plot", str(figs)]
+    assert main(args) == 0
+    capsys.readouterr()
+    written = sorted(p.name for p in figs.iterdir())
+    assert written == sorted(["path.png", "pose.png", "errors.png", "torques.png", "lambda.png"])
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in figs.iterdir())
+    (figs / "path.png").write_bytes(b"mine")
+    assert main(args) == 2
+    one_line_error(capsys, "path.png already exists", "--overwrite")
+    assert (figs / "path.png").read_bytes() == b"mine"
+    assert main([*args, "--overwrite"]) == 0
+    assert (figs / "path.png").read_bytes()[:4] == b"\x89PNG"
+    capsys.readouterr()
+    f = tmp_path / "notes.txt"
+    f.write_text("mine\n")
+    assert main(["sim", "--profile", "paper", "--duration", "1", "--plot", str(f)]) == 2
+    one_line_error(capsys, "is a file, not a folder")
+    assert f.read_text() == "mine\n"

@@ -43,7 +43,7 @@ def test_hil_sim_runs_the_paper_profile_through_the_compiled_kernel(monkeypatch,
 
     calls, real = [], B.run_single
     monkeypatch.setattr(B, "run_single", lambda *a: calls.append(a) or real(*a))
-    assert main(["--scenario", "field", "--controller", "ah2", "--duration", "6", "--seed", "4", "--json"]) == 0
+    assert main(["--profile", "paper", "--scenario", "field", "--controller", "ah2", "--duration", "6", "--seed", "4", "--json"]) == 0
     got = json.loads(capsys.readouterr().out)
     want = run_closed_loop(WorldConfig(scenario="field", controller="ah2", duration_s=6.0, seed=4),
                            ControllerParams.from_toml()).metrics

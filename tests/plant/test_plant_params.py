@@ -52,9 +52,20 @@ def test_params_toml_has_one_parser():
         calls = [node for node in ast.walk(ast.parse(text))
                  if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
                  and isinstance(node.func.value, ast.Name) and node.func.value.id == "tomllib"]
-        if calls and ("params.toml" in text or "PARAMS_TOML" in text):
+        # a file that parses TOML and names params.toml outside what it reads with the one loader: the
+        # firmware's Makefile variables (tools/gen_params.py make-vars) parse hil/tolerances.toml, and take
+        # params.toml's constants through plant.params' loader
+        others = [c for c in calls if not any(isinstance(n, ast.Name) and "tolerances" in n.id for n in ast.walk(c))
+                  and not _reads_tolerances(text, c)]
+        if others and ("params.toml" in text or "PARAMS_TOML" in text):
             parsers.append(path.relative_to(root).as_posix())
     assert parsers == ["plant/params.py"]
+
+
+def _reads_tolerances(text: str, call) -> bool:
+    """The tomllib call reads a file opened from a tolerances path (``with open(tolerances_path) as fh``)."""
+    lines = text.splitlines()
+    return any("open(tolerances" in line for line in lines[max(0, call.lineno - 3):call.lineno])
 
 
 def test_generator_and_rig_read_the_same_table():

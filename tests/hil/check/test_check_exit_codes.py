@@ -28,7 +28,7 @@ def golden_like(tmp_path_factory, avr_elf):
     """A fresh 3 s session of the rect-ah2 golden's configuration: checked against the golden (an
     independent baseline, recorded by another run), never against itself."""
     path = tmp_path_factory.mktemp("chk_golden") / "rect-ah2-3s.mcap"
-    Session(SessionConfig(target="sim", scenario="rect", controller="ah2", uncertainty=0.2, variation="const",
+    Session(SessionConfig(profile="paper", target="sim", scenario="rect", controller="ah2", uncertainty=0.2, variation="const",
                           seed=1, duration_s=3.0, record=path, elf=avr_elf)).run()
     return path
 

@@ -93,7 +93,7 @@ def _messages(path):
     """Every message of a recording in file order: topic, log time and payload (raw: without the host clock)."""
     out = []
     for topic, log_ns, _, payload in open_recording(path).iter_messages():
-        if topic.startswith("/link/"):
+        if topic in ("/link/tx", "/link/rx"):       # raw records (/link/bridge is JSON: compared whole)
             payload = (payload.link_ns, payload.data, tuple(payload.cycles or ()))
         out.append((topic, log_ns, payload))
     return out

@@ -40,9 +40,18 @@ def decoded_raw(path, topic, kind):
 def test_recorded_reference_is_checks_recomputation_bit_for_bit(recordings, name):
     path, res = recordings[name]
     recorded = payloads(path, "/reference/step")
-    recomputed = check.load_run(path).reference
+    run = check.load_run(path)
     assert len(recorded) >= res.timing["steps"] - 20 > 150
-    assert recorded == recomputed
+    if not run.losses:
+        assert recorded == run.reference
+    # the twin steps the reference on the bytes as they go and cannot know of a link loss the firmware's
+    # clock declared (hil check learns it from the LINK_LOSS replies and enters it too): fed the same bytes
+    # without that knowledge, the check's reference is the twin's bit for bit
+    from hil.replay import read_board_sensors, read_tx_records, reference_outputs
+    from hil.record import open_recording
+
+    rec = open_recording(path)
+    assert recorded == reference_outputs(read_tx_records(rec), read_board_sensors(rec) or None)
 
 
 def test_decoded_tx_is_what_went_on_the_wire(recordings):
