@@ -319,10 +319,18 @@ def tracking_checks(fig: dict, base: dict | None, tol: Tolerances) -> list[Check
             "available") else "the baseline has no /plant/truth"
         items.append(CheckItem("tracking", "tracking", True, None, None, f"skipped: {why}", skipped=True))
         return items
-    pct = float(t["vs_baseline_pct"]) / 100
+    realtime = [name for name, x in (("this run", fig), ("the baseline", base)) if x.get("run", {}).get("realtime")]
+    pct = float(t["realtime_vs_baseline_pct"] if realtime else t["vs_baseline_pct"]) / 100
     for key, slack in (("rms_position_error_m", t["position_slack_m"]), ("max_position_error_m", t["position_slack_m"]),
                        ("final_position_error_m", t["position_slack_m"]),
                        ("rms_heading_error_deg", t["heading_slack_deg"])):
+        if realtime and key == "final_position_error_m":
+            # one instant's error, where the host's lateness in a real-time run left the last steps: the
+            # whole-run figures (RMS, max) are compared, this one is reported
+            items.append(CheckItem(f"tracking.{key}_vs_baseline", "tracking", True, f[key], b[key],
+                                   f"skipped: {realtime[0]} ran in real time (the last instant's error depends on "
+                                   "where its late steps fell); RMS and max are compared", skipped=True))
+            continue
         _le(items, f"tracking.{key}_vs_baseline", "tracking", f[key], b[key] * (1 + pct) + float(slack),
             f"baseline {b[key]:.4g} + {100 * pct:g} % + {slack:g}")
     return items

@@ -19,6 +19,7 @@ from ..errors import HilError
 DEFAULT_COORDINATOR = "127.0.0.1:20408"      # labgrid's default (labgrid-client, labgrid-exporter)
 CONNECT_TIMEOUT_S = 10.0
 CALL_TIMEOUT_S = 20.0
+GIVE_BACK_WAIT_S = 5.0                       # an interrupted acquire's answer, before its place is given back
 PORT_TIMEOUT_S = 10.0                        # an acquired place's exporter starts ser2net within its 0.25 s poll
 
 
@@ -98,7 +99,9 @@ class FarmClient:
 
     # -- plumbing ------------------------------------------------------------
     def _call(self, coro, timeout_s: float = CALL_TIMEOUT_S, what: str = "talk to"):
-        future = asyncio.run_coroutine_threadsafe(coro, self.loop)
+        return self._wait(asyncio.run_coroutine_threadsafe(coro, self.loop), timeout_s, what)
+
+    def _wait(self, future, timeout_s: float, what: str):
         try:
             return future.result(timeout_s)
         except TimeoutError:
@@ -177,12 +180,37 @@ class FarmClient:
             await self.session.stub.AcquirePlace(self._pb2.AcquirePlaceRequest(placename=name))
             await self.session.sync_with_coordinator()
 
+        future = asyncio.run_coroutine_threadsafe(acquire(), self.loop)
         try:
-            self._call(acquire(), what="acquire a place from")
+            self._wait(future, CALL_TIMEOUT_S, "acquire a place from")
         except grpc.aio.AioRpcError as exc:
             raise FarmError(f"the coordinator refused to acquire place {name}: {exc.details()}",
                             "check 'labgrid-client -p NAME show' (a resource may be held through another place)") from None
+        except FarmError:
+            raise                                # no answer in time: the coordinator is not there to ask again
+        except BaseException:
+            self._give_back(name, future)
+            raise
         return True
+
+    def _give_back(self, name: str, future) -> None:
+        """An acquire cut short (Ctrl-C, or SIGTERM turned into one) while its request was in flight: the
+        coordinator grants it all the same, and nobody would release it; wait for its answer, then release the
+        place if this user holds it now (not when the coordinator refused it: then the hold is someone else's,
+        another of this user's programs perhaps)."""
+        import grpc
+
+        try:
+            future.result(GIVE_BACK_WAIT_S)
+        except grpc.aio.AioRpcError:
+            return                               # refused: nothing was granted
+        except BaseException:  # noqa: BLE001 - cancelled or no answer yet: whether it was granted is asked below
+            pass
+        try:
+            if self.connected and self.place(name).acquired == self.who:
+                self.release(name)
+        except BaseException:  # noqa: BLE001 - the way out must not hide why it was taken
+            pass
 
     def release(self, name: str) -> None:
         """Release the place (only this user's hold; errors are swallowed by the caller's cleanup)."""

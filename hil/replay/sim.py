@@ -88,6 +88,8 @@ def replay_sim(rec, records: list[TxRecord], all_records: list[TxRecord], cfg: R
                 out.tx(r.data, time.monotonic_ns(), link_ns, _count_tx(r.data, tx_decoder, result))
             end = (max(records[-1].link_ns, last_rx_ns(rec) or 0) if len(records) == len(all_records)
                    else records[-1].link_ns + 5_000_000) + cfg.tail_ns
+            if _realtime_source(rec):       # its rx times are the host's: give the last frame a whole period
+                end = max(end, records[-1].link_ns + _period_ns(rec) + cfg.tail_ns)
             take(link.advance_to(end))
             pins.collect()
             if link.stopped:                 # stopped in the tail: one more run says what simavr saw
@@ -136,3 +138,22 @@ class _CrashWatch:
         if self.last_frame_us is None:
             return "before it answered any sensor frame"
         return f"after step {self.answered} (last answered frame at {self.last_frame_us / 1e6:.2f} s)"
+
+
+def _realtime_source(rec) -> bool:
+    """The source ran on a real-time clock (a board, the virtual Mega, RFC 2217, --realtime): its link times
+    are the host's, so its last reply's time says nothing of when the emulated firmware answers."""
+    session = rec.metadata.get("hil.session", {})
+    if rec.metadata.get("hil.replay"):
+        return False
+    target = session.get("target") or ""
+    return target not in ("sim", "host") or session.get("realtime") not in (None, "", "None", "False")
+
+
+def _period_ns(rec) -> int:
+    """The source session's control period in ns (100 Hz when its metadata does not say)."""
+    try:
+        rate = float(rec.metadata.get("hil.session", {}).get("rate_hz", 100.0))
+    except (TypeError, ValueError):
+        rate = 100.0
+    return int(1e9 / rate) if rate > 0 else 10_000_000

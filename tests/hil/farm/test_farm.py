@@ -65,6 +65,11 @@ def wait_for(predicate, timeout_s: float, what: str):
     raise AssertionError(f"{what} did not happen within {timeout_s:g} s")
 
 
+def rx_bytes(farm, place: str) -> int:
+    """Bytes the virtual board behind a place has received, over every session it has run so far."""
+    return int(farm.board_status(place)[0].get("rx_bytes", 0))
+
+
 # --------------------------------------------------------------------------- farm up and a session
 def test_farm_up_creates_matched_places_labgrid_client_sees(farm):
     assert farm.places == ["mega-0", "mega-1"]
@@ -167,12 +172,13 @@ def test_a_coordinator_that_does_not_answer_is_one_line_exit_2(farm):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_ctrl_c_or_sigterm_mid_session_releases_the_place(farm, tmp_path, sig):
     record = tmp_path / "cut.mcap"
+    before = rx_bytes(farm, "mega-0")        # the board's count goes on over earlier sessions
     proc = subprocess.Popen([*HIL, "run", "--target", "labgrid:mega-0", *SESSION, *RELAXED,
                              "--duration", "60", "--record", str(record)], cwd=ROOT,
                             env=farm.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         wait_for(lambda: farm.holder("mega-0") != "None", 60, "acquiring mega-0")
-        wait_for(lambda: farm.board_status("mega-0")[0].get("rx_bytes", 0) > 2000, 60, "the session's traffic")
+        wait_for(lambda: rx_bytes(farm, "mega-0") > before + 2000, 60, "the session's traffic")
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
     finally:
@@ -183,6 +189,24 @@ def test_ctrl_c_or_sigterm_mid_session_releases_the_place(farm, tmp_path, sig):
     assert farm.holder("mega-0") == "None"
     kept = list(tmp_path.glob("cut*.mcap"))
     assert kept and kept[0].stat().st_size > 0                 # what was recorded is kept
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_ctrl_c_or_sigterm_as_the_place_is_acquired_releases_it(farm, sig):
+    """The signal lands while the acquire is in flight or just granted, before the session opens: the
+    coordinator's grant must still be given back (it was left held by nobody, and the next runs refused)."""
+    proc = subprocess.Popen([*HIL, "run", "--target", "labgrid:mega-0", *SESSION, *RELAXED, "--duration", "60"],
+                            cwd=ROOT, env=farm.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for(lambda: farm.holder("mega-0") != "None", 60, "acquiring mega-0")
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    assert farm.holder("mega-0") == "None"
 
 
 # --------------------------------------------------------------------------- labgrid's pytest plugin
@@ -328,12 +352,13 @@ def test_flash_through_a_place_with_verify_then_a_session(bare_farm, hex_file, t
 
 def test_an_exporter_that_vanishes_mid_session_is_exit_1_with_the_recording_complete(bare_farm, tmp_path):
     record = tmp_path / "vanish.mcap"
+    before = rx_bytes(bare_farm, "bench-0")        # the board's count goes on over earlier sessions
     proc = subprocess.Popen([*HIL, "run", "--target", "labgrid:bench-0", *SESSION, *RELAXED,
                              "--duration", "120", "--record", str(record)], cwd=ROOT,
                             env=bare_farm.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         wait_for(lambda: bare_farm.holder("bench-0") != "None", 60, "acquiring bench-0")
-        wait_for(lambda: bare_farm.board_status("bench-0")[0].get("rx_bytes", 0) > 2000, 60, "the session's traffic")
+        wait_for(lambda: rx_bytes(bare_farm, "bench-0") > before + 2000, 60, "the session's traffic")
         import os
 
         os.kill(bare_farm.exporter_pid("bench-0"), signal.SIGKILL)   # its ser2net lives on: the watch must see it
