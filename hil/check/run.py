@@ -9,7 +9,8 @@ from pathlib import Path
 
 from ..errors import UserError
 from .checks import (CheckItem, CheckReport, coverage_items, discrete_checks, link_loss_items, measured_checks,
-                     numerics_checks, pin_output_items, pin_reading_items, resource_checks, timing_checks, tracking_checks)
+                     numerics_checks, resource_checks, timing_checks, tracking_checks)
+from .pins import pin_output_items, pin_reading_items
 from .figures import figures, timing_deltas
 from .loading import CheckError, load_run
 from .rerun import closed_loop_tracking
