@@ -10,7 +10,7 @@ DEMO_ARGS ?= --profile paper --target sim --scenario rect --controller ah2 --unc
 DEMO_DURATION ?= --duration 120
 PYTEST_ARGS ?=
 
-.PHONY: all setup build firmware bridge vboard dialect kernels demo demo-full test test-all mutate bench clean golden help
+.PHONY: all setup build firmware bridge vboard dialect kernels demo demo-full test test-all test-slow mutate bench clean golden help
 
 all: build
 
@@ -19,6 +19,7 @@ help:
 	@echo "make demo-full - the same for the whole 544 s trajectory"
 	@echo "make test   - set up, build, run the tests but those marked slow (make test-all runs those too)"
 	@echo "make test-all - the same with the tests marked slow (the long end-to-end runs)"
+	@echo "make test-slow - only the tests marked slow (CI runs them after make test)"
 	@echo "make mutate - mutation testing of the verdict code (MUTATE=hil/session/verdict.py for one module)"
 	@echo "make bench  - set up, build, print the benchmark table"
 	@echo "make golden - regenerate the golden recordings in recordings/golden"
@@ -59,6 +60,10 @@ test: build
 
 test-all: build
 	$(PY) -m pytest $(PYTEST_ARGS)
+
+# only the tests marked slow (CI runs them after make test: the fuzz run, the flashes, the campaign throughput)
+test-slow: build
+	$(PY) -m pytest -m slow $(PYTEST_ARGS)
 
 MUTATE ?=
 mutate: build
