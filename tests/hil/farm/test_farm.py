@@ -169,16 +169,28 @@ def test_a_coordinator_that_does_not_answer_is_one_line_exit_2(farm):
             c.close()
 
 
+def _session_under_way(farm, place: str, record, duration_s: int) -> subprocess.Popen:
+    """`hil run --target labgrid:PLACE` started and waited for until it holds the place and its session's
+    traffic is on the board (2,000 bytes more than before: the board's count goes on over earlier sessions)."""
+    before = rx_bytes(farm, place)
+    proc = subprocess.Popen([*HIL, "run", "--target", f"labgrid:{place}", *SESSION, *RELAXED,
+                             "--duration", str(duration_s), "--record", str(record)], cwd=ROOT,
+                            env=farm.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for(lambda: farm.holder(place) != "None", 60, f"acquiring {place}")
+        wait_for(lambda: rx_bytes(farm, place) > before + 2000, 60, "the session's traffic")
+    except BaseException:
+        proc.kill()
+        proc.communicate(timeout=60)
+        raise
+    return proc
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_ctrl_c_or_sigterm_mid_session_releases_the_place(farm, tmp_path, sig):
     record = tmp_path / "cut.mcap"
-    before = rx_bytes(farm, "mega-0")        # the board's count goes on over earlier sessions
-    proc = subprocess.Popen([*HIL, "run", "--target", "labgrid:mega-0", *SESSION, *RELAXED,
-                             "--duration", "60", "--record", str(record)], cwd=ROOT,
-                            env=farm.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = _session_under_way(farm, "mega-0", record, 60)
     try:
-        wait_for(lambda: farm.holder("mega-0") != "None", 60, "acquiring mega-0")
-        wait_for(lambda: rx_bytes(farm, "mega-0") > before + 2000, 60, "the session's traffic")
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
     finally:
@@ -352,13 +364,8 @@ def test_flash_through_a_place_with_verify_then_a_session(bare_farm, hex_file, t
 
 def test_an_exporter_that_vanishes_mid_session_is_exit_1_with_the_recording_complete(bare_farm, tmp_path):
     record = tmp_path / "vanish.mcap"
-    before = rx_bytes(bare_farm, "bench-0")        # the board's count goes on over earlier sessions
-    proc = subprocess.Popen([*HIL, "run", "--target", "labgrid:bench-0", *SESSION, *RELAXED,
-                             "--duration", "120", "--record", str(record)], cwd=ROOT,
-                            env=bare_farm.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = _session_under_way(bare_farm, "bench-0", record, 120)
     try:
-        wait_for(lambda: bare_farm.holder("bench-0") != "None", 60, "acquiring bench-0")
-        wait_for(lambda: rx_bytes(bare_farm, "bench-0") > before + 2000, 60, "the session's traffic")
         import os
 
         os.kill(bare_farm.exporter_pid("bench-0"), signal.SIGKILL)   # its ser2net lives on: the watch must see it
